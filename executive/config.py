@@ -1,0 +1,352 @@
+"""Typed, validated, immutable settings of a PGS run, loaded from YAML.
+
+The shipped defaults are ``executive/defaults.yaml`` (see :data:`DEFAULT_CONFIG_PATH`); a user file
+given with ``--config FILE`` overrides any subset of them. Every section is a frozen dataclass whose
+fields carry their units; values are checked when the config is built, and a bad key or value raises
+:class:`ConfigError` with one line naming the key and the valid choices.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin, get_type_hints
+
+import yaml
+
+DEFAULT_CONFIG_PATH = Path(__file__).with_name("defaults.yaml")
+
+
+class ConfigError(ValueError):
+    """A configuration file or value is malformed; the message is one line naming the key."""
+
+
+def _check(ok: bool, key: str, message: str) -> None:
+    if not ok:
+        raise ConfigError(f"{key}: {message}")
+
+
+# ------------------------------------------------------------------------------------------------
+# Sections
+# ------------------------------------------------------------------------------------------------
+ToolKind = Literal["gripper", "suction"]
+BackendName = Literal["mujoco", "kinematic"]
+IKSolverName = Literal["placo", "pinocchio"]
+PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "EST", "BITstar"]
+
+
+@dataclass(frozen=True)
+class ToolsConfig:
+    """Which tool each arm carries."""
+
+    left: ToolKind
+    right: ToolKind
+
+
+@dataclass(frozen=True)
+class HomeConfig:
+    """Home joint positions [rad] per arm, kinematic order 1, 2, 7, 3, 4, 5, 6."""
+
+    left: tuple[float, ...]
+    right: tuple[float, ...]
+
+    def __post_init__(self):
+        for arm in ("left", "right"):
+            _check(len(getattr(self, arm)) == 7, arm, f"needs 7 joint values, got {len(getattr(self, arm))}")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    backend: BackendName
+    tools: ToolsConfig
+    suction_cup_radius: float  # [m]
+    suction_hold_force: float  # [N] at a perfect seal
+    gripper_force: float  # [N], at most ABB's 20 N
+    home: HomeConfig
+
+    def __post_init__(self):
+        _check(0.003 <= self.suction_cup_radius <= 0.03, "suction_cup_radius", f"must be in [0.003, 0.03] m, got {self.suction_cup_radius}")
+        _check(0.0 < self.suction_hold_force <= 100.0, "suction_hold_force", f"must be in (0, 100] N, got {self.suction_hold_force}")
+        _check(0.0 < self.gripper_force <= 20.0, "gripper_force", f"must be in (0, 20] N (ABB's maximum), got {self.gripper_force}")
+
+
+@dataclass(frozen=True)
+class TableConfig:
+    """The clearing table: its top is z = 0 of the world."""
+
+    size: tuple[float, float]  # [m] extents along world x, y
+    center: tuple[float, float]  # [m] centre in world x, y
+    thickness: float  # [m]
+    friction: float  # [-]
+
+    def __post_init__(self):
+        _check(len(self.size) == 2 and all(0.1 <= s <= 3.0 for s in self.size), "size", f"needs 2 extents in [0.1, 3.0] m, got {list(self.size)}")
+        _check(len(self.center) == 2, "center", f"needs 2 values [x, y], got {list(self.center)}")
+        _check(self.center[0] - self.size[0] / 2 >= 0.14, "center", "the table's near edge must clear the robot's toe plate (x >= 0.14 m)")
+        _check(0.005 <= self.thickness <= 0.2, "thickness", f"must be in [0.005, 0.2] m, got {self.thickness}")
+        _check(0.05 <= self.friction <= 2.0, "friction", f"must be in [0.05, 2.0], got {self.friction}")
+
+    @property
+    def x_range(self) -> tuple[float, float]:
+        return (self.center[0] - self.size[0] / 2, self.center[0] + self.size[0] / 2)
+
+    @property
+    def y_range(self) -> tuple[float, float]:
+        return (self.center[1] - self.size[1] / 2, self.center[1] + self.size[1] / 2)
+
+
+@dataclass(frozen=True)
+class NoiseConfig:
+    """PhoXi-like depth noise model (set ``enabled: false`` for ideal depth)."""
+
+    enabled: bool
+    depth_std: float  # [m] Gaussian depth noise
+    edge_dropout: float  # [-] probability that a pixel on a depth edge is invalid
+    edge_threshold: float  # [m] depth step that counts as an edge
+    quantization: float  # [m] depth quantization step (0 = off)
+
+    def __post_init__(self):
+        _check(0.0 <= self.depth_std <= 0.01, "depth_std", f"must be in [0, 0.01] m, got {self.depth_std}")
+        _check(0.0 <= self.edge_dropout <= 1.0, "edge_dropout", f"must be in [0, 1], got {self.edge_dropout}")
+        _check(0.0 < self.edge_threshold <= 0.5, "edge_threshold", f"must be in (0, 0.5] m, got {self.edge_threshold}")
+        _check(0.0 <= self.quantization <= 0.01, "quantization", f"must be in [0, 0.01] m, got {self.quantization}")
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    """The overhead depth sensor, looking straight down; image x runs along world -y.
+
+    ``position`` is the optical centre in world [m] (z = height above the table top);
+    ``fovy_deg`` the vertical field of view [deg] (across the image's 772 rows natively).
+    """
+
+    position: tuple[float, float, float]
+    resolution: tuple[int, int]  # [px] width, height
+    fovy_deg: float
+    near: float  # [m] nearest valid depth
+    far: float  # [m] farthest valid depth
+    noise: NoiseConfig
+
+    def __post_init__(self):
+        _check(len(self.position) == 3 and 0.5 <= self.position[2] <= 3.0, "position", f"needs [x, y, z] with z in [0.5, 3.0] m, got {list(self.position)}")
+        _check(len(self.resolution) == 2 and all(32 <= r <= 4096 for r in self.resolution), "resolution", f"needs [width, height] in [32, 4096] px, got {list(self.resolution)}")
+        _check(10.0 <= self.fovy_deg <= 120.0, "fovy_deg", f"must be in [10, 120] deg, got {self.fovy_deg}")
+        _check(0.0 < self.near < self.far, "near", "must be positive and below far")
+
+
+@dataclass(frozen=True)
+class DropoffConfig:
+    """Where each arm releases what it picked: a bin beside the table [m], outside the table area."""
+
+    left: tuple[float, float]
+    right: tuple[float, float]
+    release_height: float  # [m] TCP height above the table top when releasing
+    bin_size: tuple[float, float, float]  # [m] inner extents x, y and wall height
+
+    def __post_init__(self):
+        _check(0.05 <= self.release_height <= 0.6, "release_height", f"must be in [0.05, 0.6] m, got {self.release_height}")
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    table: TableConfig
+    camera: CameraConfig
+    dropoff: DropoffConfig
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """MuJoCo settings."""
+
+    timestep: float  # [s]
+    control_rate_hz: float  # [Hz] rate of trajectory samples sent to the servos
+
+    def __post_init__(self):
+        _check(1e-4 <= self.timestep <= 0.01, "timestep", f"must be in [1e-4, 0.01] s, got {self.timestep}")
+        _check(10.0 <= self.control_rate_hz <= 2000.0, "control_rate_hz", f"must be in [10, 2000] Hz, got {self.control_rate_hz}")
+
+
+@dataclass(frozen=True)
+class IKConfig:
+    solver: IKSolverName
+    time_budget_ms: float  # [ms] per pose, all restarts together
+    tol_position: float  # [m]
+    tol_rotation: float  # [rad]
+
+    def __post_init__(self):
+        _check(0.1 <= self.time_budget_ms <= 10000.0, "time_budget_ms", f"must be in [0.1, 10000] ms, got {self.time_budget_ms}")
+        _check(0.0 < self.tol_position <= 0.01, "tol_position", f"must be in (0, 0.01] m, got {self.tol_position}")
+        _check(0.0 < self.tol_rotation <= 0.1, "tol_rotation", f"must be in (0, 0.1] rad, got {self.tol_rotation}")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    name: PlannerName
+    time_budget_s: float  # [s] for finding a path
+    simplify_time_s: float  # [s] for shortening it
+    resolution: float  # [rad] motion-validation step in joint space
+
+    def __post_init__(self):
+        _check(0.001 <= self.time_budget_s <= 60.0, "time_budget_s", f"must be in [0.001, 60] s, got {self.time_budget_s}")
+        _check(0.0 <= self.simplify_time_s <= 10.0, "simplify_time_s", f"must be in [0, 10] s, got {self.simplify_time_s}")
+        _check(0.001 <= self.resolution <= 0.2, "resolution", f"must be in [0.001, 0.2] rad, got {self.resolution}")
+
+
+@dataclass(frozen=True)
+class LimitsConfig:
+    """Fractions of the YuMi's joint limits that trajectories may use."""
+
+    velocity_scale: float
+    acceleration_scale: float
+    jerk_scale: float
+
+    def __post_init__(self):
+        for name in ("velocity_scale", "acceleration_scale", "jerk_scale"):
+            v = getattr(self, name)
+            _check(0.01 <= v <= 1.0, name, f"must be in [0.01, 1.0], got {v}")
+
+
+@dataclass(frozen=True)
+class PlanningConfig:
+    ik: IKConfig
+    planner: PlannerConfig
+
+
+@dataclass(frozen=True)
+class PgsConfig:
+    """All settings of a run."""
+
+    robot: RobotConfig
+    world: WorldConfig
+    sim: SimConfig
+    planning: PlanningConfig
+    limits: LimitsConfig
+
+
+# ------------------------------------------------------------------------------------------------
+# Building from plain data
+# ------------------------------------------------------------------------------------------------
+def _type_name(tp) -> str:
+    if get_origin(tp) is Literal:
+        return "one of " + ", ".join(map(str, get_args(tp)))
+    if tp is float:
+        return "a number"
+    if tp is int:
+        return "an integer"
+    if tp is bool:
+        return "true or false"
+    if tp is str:
+        return "a string"
+    return getattr(tp, "__name__", str(tp))
+
+
+def _convert(value: Any, tp, key: str):
+    origin = get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ConfigError(f"{key}: expected a mapping of {', '.join(f.name for f in dataclasses.fields(tp))}, got {value!r}")
+        return build(tp, value, key)
+    if origin is Literal:
+        choices = get_args(tp)
+        if value not in choices:
+            raise ConfigError(f"{key}: {value!r} is not valid (valid: {', '.join(map(str, choices))})")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in get_args(tp) if a is not type(None)]
+        return None if value is None else _convert(value, args[0], key)
+    if origin is tuple:
+        args = get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_convert(v, args[0], f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ConfigError(f"{key}: expected {len(args)} values, got {len(value)}")
+        return tuple(_convert(v, a, f"{key}[{i}]") for i, (v, a) in enumerate(zip(value, args)))
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key}: expected a string, got {value!r}")
+        return value
+    raise TypeError(f"unsupported config type {tp!r} at {key}")  # a bug in a section definition
+
+
+def build(cls, data: dict, prefix: str = ""):
+    """Build the dataclass ``cls`` from a mapping holding every field."""
+    hints = get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    for key in data:
+        if key not in names:
+            where = f"{prefix}.{key}" if prefix else str(key)
+            raise ConfigError(f"{where}: unknown key (valid: {', '.join(names)})")
+    for name in names:
+        if name not in data:
+            where = f"{prefix}.{name}" if prefix else name
+            raise ConfigError(f"{where}: missing key")
+    kwargs = {k: _convert(v, hints[k], f"{prefix}.{k}" if prefix else k) for k, v in data.items()}
+    try:
+        return cls(**kwargs)
+    except ConfigError as e:
+        raise ConfigError(f"{prefix}.{e}" if prefix else str(e)) from None
+
+
+def to_dict(obj) -> Any:
+    """A config as plain data (lists for tuples), e.g. for ``pgs config show``."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def _merge(base: dict, override: dict) -> dict:
+    out = dict(base)
+    for k, v in override.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _read_yaml(path: Path) -> dict:
+    try:
+        text = Path(path).read_text()
+    except OSError as e:
+        raise ConfigError(f"{path}: cannot read config file ({e.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        raise ConfigError(f"{path}: not valid YAML{where}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of sections (valid: {', '.join(f.name for f in dataclasses.fields(PgsConfig))})")
+    return data
+
+
+def load_config(path: str | Path | None = None, overrides: dict | None = None) -> PgsConfig:
+    """The shipped defaults, overridden by the file at ``path`` and then by ``overrides``."""
+    data = _read_yaml(DEFAULT_CONFIG_PATH)
+    if path is not None:
+        data = _merge(data, _read_yaml(Path(path)))
+    if overrides:
+        data = _merge(data, overrides)
+    return build(PgsConfig, data)
+
+
+def dump_config(cfg: PgsConfig) -> str:
+    return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None, width=110)

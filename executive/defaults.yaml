@@ -1,0 +1,42 @@
+# PGS shipped defaults. Override any subset with `pgs ... --config FILE`; `pgs config show` prints the
+# effective settings. Units: m, rad, s, kg, N (deg only where a key says so).
+
+robot:
+  backend: mujoco                  # mujoco | kinematic
+  tools: {left: suction, right: gripper}   # gripper | suction per arm
+  suction_cup_radius: 0.010        # [m]
+  suction_hold_force: 8.0          # [N] vacuum hold force at a perfect seal
+  gripper_force: 20.0              # [N] finger force limit (ABB maximum 20 N)
+  # Arms folded beside the body, out of the overhead camera's view and clear of each other
+  # (found by benchmarks/reach_analysis.py). Kinematic order 1, 2, 7, 3, 4, 5, 6 [rad].
+  home:
+    left:  [0.209, -2.016, 1.791, 1.04, -4.017, 0.952, 2.332]
+    right: [-0.209, -2.016, -1.791, 1.04, 4.017, 0.952, -2.332]
+
+world:
+  # The wide table: sized from the reach analysis (benchmarks/reach_analysis.py, picture in the
+  # README): a centre band both arms reach top-down, a band on each side only that side's arm
+  # reaches, and outer strips that only a tilted push stroke reaches.
+  table: {size: [0.42, 1.36], center: [0.36, 0.0], thickness: 0.04, friction: 0.8}
+  camera:
+    position: [0.60, 0.0, 1.30]    # [m] above the table top, looking straight down
+    resolution: [1032, 772]        # [px] PhoXi M native
+    fovy_deg: 45.0                 # [deg] across the 772 rows
+    near: 0.3
+    far: 2.0
+    noise: {enabled: true, depth_std: 0.0005, edge_dropout: 0.3, edge_threshold: 0.01, quantization: 0.0001}
+  dropoff:
+    left: [0.04, 0.40]             # [m] bin centre, beside the table near the robot
+    right: [0.04, -0.40]
+    release_height: 0.20
+    bin_size: [0.16, 0.16, 0.05]
+
+sim:
+  timestep: 0.002                  # [s]
+  control_rate_hz: 250.0           # [Hz]
+
+planning:
+  ik: {solver: placo, time_budget_ms: 5.0, tol_position: 0.0001, tol_rotation: 0.001}
+  planner: {name: RRTConnect, time_budget_s: 1.0, simplify_time_s: 0.05, resolution: 0.02}
+
+limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
