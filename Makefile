@@ -1,0 +1,33 @@
+# PGS: `make demo` runs the main job, `make test` the tests. Each first creates the virtualenv
+# (.venv) and installs whatever is missing.
+
+VENV    ?= .venv
+PYTHON  ?= python3
+PY      := $(VENV)/bin/python
+PGS     := $(VENV)/bin/pgs
+STAMP   := $(VENV)/.pgs-installed
+OUT     ?= out/demo
+export MUJOCO_GL ?= egl
+
+.PHONY: install demo test bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --disable-pip-version-check --upgrade pip
+	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(PGS) model show
+	$(PGS) model render --out $(OUT)
+
+test: $(STAMP)
+	$(PY) -m pytest
+
+bench: $(STAMP)
+	$(PY) benchmarks/reach_analysis.py
+
+clean:
+	rm -rf $(VENV) out .pytest_cache
