@@ -7,13 +7,15 @@ and data. The world frame is the table top under the robot (see INTERFACES.md).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from executive.config import PgsConfig
+from robot.objects import ObjectRecord, SceneObject, add_object, body_name
 from robot.transforms import matrix_to_quat_wxyz, rot_z
 from robot.yumi.description import ARMS, RobotDescription, build_description
 from robot.yumi.mjcf import add_robot
@@ -121,7 +123,7 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
 
 
 def home_qpos(model: mujoco.MjModel, cfg: PgsConfig, desc: RobotDescription) -> np.ndarray:
-    """``qpos`` with both arms at home and the fingers open."""
+    """``qpos`` with both arms at home and the fingers open (objects where the spec put them)."""
     qpos = model.qpos0.copy()
     for arm in ARMS:
         for name, value in zip(desc.arm_joints[arm], getattr(cfg.robot.home, arm)):
@@ -143,18 +145,31 @@ def home_ctrl(model: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
 
 @dataclass
 class World:
-    """A compiled world with its data at the home keyframe."""
+    """A compiled world with its data at the home keyframe.
+
+    ``objects`` maps each object's name to its :class:`~robot.objects.ObjectRecord`.
+    """
 
     cfg: PgsConfig
     desc: RobotDescription
     spec: mujoco.MjSpec
     model: mujoco.MjModel
     data: mujoco.MjData
+    objects: dict[str, ObjectRecord] = field(default_factory=dict)
 
     @classmethod
-    def build(cls, cfg: PgsConfig, spec: mujoco.MjSpec | None = None, desc: RobotDescription | None = None) -> "World":
+    def build(
+        cls,
+        cfg: PgsConfig,
+        objects: Sequence[SceneObject] = (),
+        spec: mujoco.MjSpec | None = None,
+        desc: RobotDescription | None = None,
+    ) -> "World":
+        """Compile the world with ``objects`` (primitive shapes) added as free bodies."""
         desc = desc or description_from_config(cfg)
         spec = spec or build_world_spec(cfg, desc)
+        for obj in objects:
+            add_object(spec, obj)
         model = spec.compile()
         qpos = home_qpos(model, cfg, desc)
         ctrl = home_ctrl(model, qpos)
@@ -165,7 +180,11 @@ class World:
         data = mujoco.MjData(model)
         mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
         mujoco.mj_forward(model, data)
-        return cls(cfg, desc, spec, model, data)
+        records = {
+            o.name: ObjectRecord(o.name, body_name(o.name), o.porous, o.family, float(model.body(body_name(o.name)).mass[0]))
+            for o in objects
+        }
+        return cls(cfg, desc, spec, model, data, records)
 
     def reset(self) -> None:
         mujoco.mj_resetDataKeyframe(self.model, self.data, self.model.key("home").id)
