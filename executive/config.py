@@ -224,6 +224,7 @@ class PgsConfig:
     sim: SimConfig
     planning: PlanningConfig
     limits: LimitsConfig
+    proposals: ProposalsConfig  # --- proposals ---
 
 
 # ------------------------------------------------------------------------------------------------
@@ -350,3 +351,162 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
 
 def dump_config(cfg: PgsConfig) -> str:
     return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None, width=110)
+
+
+# --- proposals ---
+# Analytic action proposals (perception/): normals, segmentation, grasp, suction and push proposals.
+# Lengths [m], angles [deg] only where the key ends in _deg, scores in [0, 1].
+SegmentationMethod = Literal["euclidean", "oracle"]
+SuctionMethod = Literal["seal", "normal_std"]
+
+
+@dataclass(frozen=True)
+class NormalsConfig:
+    """PCA surface normals over each point's nearest neighbours (same instance only when known)."""
+
+    k_neighbors: int  # [-] neighbours per point, the point itself included
+    max_radius: float  # [m] neighbours farther than this are ignored
+
+    def __post_init__(self):
+        _check(4 <= self.k_neighbors <= 64, "k_neighbors", f"must be in [4, 64], got {self.k_neighbors}")
+        _check(0.003 <= self.max_radius <= 0.05, "max_radius", f"must be in [0.003, 0.05] m, got {self.max_radius}")
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Instance segmentation: table removal then Euclidean clustering (``oracle``: simulator masks, ablations only)."""
+
+    method: SegmentationMethod
+    table_distance: float  # [m] points closer than this to the fitted table plane are table
+    table_fit_window: float  # [m] points with |z| below this take part in the table-plane fit
+    cluster_tolerance: float  # [m] points closer than this join one instance
+    min_cluster_points: int  # [-] smaller clusters are noise
+
+    def __post_init__(self):
+        _check(0.0005 <= self.table_distance <= 0.02, "table_distance", f"must be in [0.0005, 0.02] m, got {self.table_distance}")
+        _check(self.table_distance <= self.table_fit_window <= 0.05, "table_fit_window", f"must be in [table_distance, 0.05] m, got {self.table_fit_window}")
+        _check(0.002 <= self.cluster_tolerance <= 0.05, "cluster_tolerance", f"must be in [0.002, 0.05] m, got {self.cluster_tolerance}")
+        _check(1 <= self.min_cluster_points <= 1000, "min_cluster_points", f"must be in [1, 1000], got {self.min_cluster_points}")
+
+
+@dataclass(frozen=True)
+class GraspProposalConfig:
+    """Antipodal parallel-jaw grasps sampled on the cloud, collision-checked model-free against it."""
+
+    samples: int  # [-] contact points sampled on the objects per scene
+    min_samples_per_instance: int  # [-] so small objects get candidates too
+    rotations: int  # [-] closing-axis angles about the approach over [0, pi)
+    depths: tuple[float, ...]  # [m] fingertip depth beyond the sampled surface point along the approach
+    top_down: bool  # also try the vertical approach at every sample (besides approach = -normal)
+    max_approach_tilt_deg: float  # [deg] approaches tilted more than this from straight down are dropped
+    friction: float  # [-] Coulomb friction coefficient of the antipodal test
+    width_margin: float  # [m] wanted clearance per side between pad and contact when opening
+    min_clearance: float  # [m] least clearance per side; contact width + 2 * this must fit the opening
+    table_clearance: float  # [m] every fingertip corner stays this far above the table
+    approach_distance: float  # [m] straight approach stroke whose swept volume must be free
+    contact_band: float  # [m] points within this of the extreme along the closing axis form a contact
+    pad_bins: int  # [-] bins across the pad width for the contact envelope
+    min_points: int  # [-] least object points between the pads
+    collision_voxel: float  # [m] voxel size of the cloud used for collision and contact tests
+    nms_distance: float  # [m] non-maximum suppression radius
+    nms_angle_deg: float  # [deg] non-maximum suppression angle (the gripper's pi symmetry included)
+    min_score: float  # [-] proposals below this are dropped
+    max_proposals: int  # [-] at most this many after NMS (best first)
+
+    def __post_init__(self):
+        _check(1 <= self.samples <= 20000, "samples", f"must be in [1, 20000], got {self.samples}")
+        _check(0 <= self.min_samples_per_instance <= 1000, "min_samples_per_instance", f"must be in [0, 1000], got {self.min_samples_per_instance}")
+        _check(1 <= self.rotations <= 64, "rotations", f"must be in [1, 64], got {self.rotations}")
+        _check(len(self.depths) >= 1 and all(0.0 <= d <= 0.05 for d in self.depths), "depths", f"needs 1 or more depths in [0, 0.05] m, got {list(self.depths)}")
+        _check(0.0 <= self.max_approach_tilt_deg <= 90.0, "max_approach_tilt_deg", f"must be in [0, 90] deg, got {self.max_approach_tilt_deg}")
+        _check(0.05 <= self.friction <= 2.0, "friction", f"must be in [0.05, 2.0], got {self.friction}")
+        _check(0.0 <= self.min_clearance <= self.width_margin <= 0.02, "width_margin", f"needs 0 <= min_clearance <= width_margin <= 0.02 m, got {self.min_clearance}, {self.width_margin}")
+        _check(0.0 <= self.table_clearance <= 0.05, "table_clearance", f"must be in [0, 0.05] m, got {self.table_clearance}")
+        _check(0.0 <= self.approach_distance <= 0.2, "approach_distance", f"must be in [0, 0.2] m, got {self.approach_distance}")
+        _check(0.0005 <= self.contact_band <= 0.02, "contact_band", f"must be in [0.0005, 0.02] m, got {self.contact_band}")
+        _check(1 <= self.pad_bins <= 16, "pad_bins", f"must be in [1, 16], got {self.pad_bins}")
+        _check(1 <= self.min_points <= 100, "min_points", f"must be in [1, 100], got {self.min_points}")
+        _check(0.0005 <= self.collision_voxel <= 0.01, "collision_voxel", f"must be in [0.0005, 0.01] m, got {self.collision_voxel}")
+        _check(0.0 <= self.nms_distance <= 0.2, "nms_distance", f"must be in [0, 0.2] m, got {self.nms_distance}")
+        _check(0.0 <= self.nms_angle_deg <= 180.0, "nms_angle_deg", f"must be in [0, 180] deg, got {self.nms_angle_deg}")
+        _check(0.0 <= self.min_score < 1.0, "min_score", f"must be in [0, 1), got {self.min_score}")
+        _check(1 <= self.max_proposals <= 100000, "max_proposals", f"must be in [1, 100000], got {self.max_proposals}")
+
+
+@dataclass(frozen=True)
+class SuctionProposalConfig:
+    """Per-point suction: the paper's seal score S = exp(-b sigma) cos(M, M1), or the Normal-STD baseline."""
+
+    method: SuctionMethod
+    ring_samples: int  # [-] points on the cup ring projected onto the surface
+    b: float  # [1/m] the seal score's normalising constant (sigma in m)
+    ring_search_radius: float  # [m] a ring point's ray takes surface points this close to it
+    ring_max_depth: float  # [m] surface farther than this along the ray from the ring plane is a gap
+    interior_ring: bool  # also require the surface under a ring at half the cup radius (no holes inside)
+    normal_std_b: float  # [1/rad] Normal-STD baseline: score = exp(-normal_std_b * angular std of normals)
+    threshold: float  # [-] the paper's u: points scoring above it are positive (proposals, labels)
+    max_candidates: int  # [-] object points scored per scene (a random subset when there are more)
+    cup_clearance: float  # [m] radial margin around the cup and tube for the collision test
+    approach_distance: float  # [m] straight approach stroke whose swept volume must be free
+    nms_distance: float  # [m] non-maximum suppression radius of the proposal list
+    max_proposals: int  # [-] at most this many after NMS (best first)
+
+    def __post_init__(self):
+        _check(3 <= self.ring_samples <= 256, "ring_samples", f"must be in [3, 256], got {self.ring_samples}")
+        _check(0.0 <= self.b <= 1e5, "b", f"must be in [0, 1e5] 1/m, got {self.b}")
+        _check(0.0005 <= self.ring_search_radius <= 0.02, "ring_search_radius", f"must be in [0.0005, 0.02] m, got {self.ring_search_radius}")
+        _check(0.001 <= self.ring_max_depth <= 0.05, "ring_max_depth", f"must be in [0.001, 0.05] m, got {self.ring_max_depth}")
+        _check(0.0 <= self.normal_std_b <= 1000.0, "normal_std_b", f"must be in [0, 1000] 1/rad, got {self.normal_std_b}")
+        _check(0.0 <= self.threshold < 1.0, "threshold", f"must be in [0, 1), got {self.threshold}")
+        _check(1 <= self.max_candidates <= 100000, "max_candidates", f"must be in [1, 100000], got {self.max_candidates}")
+        _check(0.0 <= self.cup_clearance <= 0.02, "cup_clearance", f"must be in [0, 0.02] m, got {self.cup_clearance}")
+        _check(0.0 <= self.approach_distance <= 0.2, "approach_distance", f"must be in [0, 0.2] m, got {self.approach_distance}")
+        _check(0.0 <= self.nms_distance <= 0.2, "nms_distance", f"must be in [0, 0.2] m, got {self.nms_distance}")
+        _check(1 <= self.max_proposals <= 100000, "max_proposals", f"must be in [1, 100000], got {self.max_proposals}")
+
+
+@dataclass(frozen=True)
+class PushProposalConfig:
+    """Rule-based pushes (paper III-C) for objects no prehensile proposal serves with a reachable arm."""
+
+    center: tuple[float, float] | None  # [m] scene centre in world x, y the pushes aim at (null: the table centre)
+    protect_distance: float  # [m] gap between the tool and the object's far side at the stroke start
+    height: float  # [m] height of the tool's lowest point above the table during the stroke
+    stroke_step: float  # [m] stroke lengths are tried in steps of this
+    max_stroke: float  # [m] longest stroke
+    overshoot: float  # [m] pushed this much farther than the first length that reaches
+    direction_offsets_deg: tuple[float, ...]  # [deg] tried turns of the direction toward the centre
+    band_directions: bool  # also try pushing straight toward the picking arm's side (world +-y)
+    tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down; tilted leans away from the shoulder)
+    path_clearance: float  # [m] the swept tool and object must stay this far from other instances
+    table_margin: float  # [m] the pushed object must stay this far inside the table edges
+    top_k_reach: int  # [-] proposals per instance and tool checked for reach
+
+    def __post_init__(self):
+        _check(self.center is None or len(self.center) == 2, "center", "needs [x, y] or null")
+        _check(0.0 <= self.protect_distance <= 0.1, "protect_distance", f"must be in [0, 0.1] m, got {self.protect_distance}")
+        _check(0.0 <= self.height <= 0.1, "height", f"must be in [0, 0.1] m, got {self.height}")
+        _check(0.005 <= self.stroke_step <= 0.1, "stroke_step", f"must be in [0.005, 0.1] m, got {self.stroke_step}")
+        _check(self.stroke_step <= self.max_stroke <= 1.0, "max_stroke", f"must be in [stroke_step, 1.0] m, got {self.max_stroke}")
+        _check(0.0 <= self.overshoot <= 0.2, "overshoot", f"must be in [0, 0.2] m, got {self.overshoot}")
+        _check(len(self.direction_offsets_deg) >= 1 and all(abs(a) <= 90.0 for a in self.direction_offsets_deg), "direction_offsets_deg", "needs 1 or more angles in [-90, 90] deg")
+        _check(len(self.tilts_deg) >= 1 and all(0.0 <= t <= 75.0 for t in self.tilts_deg), "tilts_deg", "needs 1 or more tilts in [0, 75] deg")
+        _check(0.0 <= self.path_clearance <= 0.05, "path_clearance", f"must be in [0, 0.05] m, got {self.path_clearance}")
+        _check(0.0 <= self.table_margin <= 0.1, "table_margin", f"must be in [0, 0.1] m, got {self.table_margin}")
+        _check(1 <= self.top_k_reach <= 100, "top_k_reach", f"must be in [1, 100], got {self.top_k_reach}")
+
+
+@dataclass(frozen=True)
+class ProposalsConfig:
+    """Analytic proposals: ``perception.scorer.AnalyticScorer`` and the ``pgs propose`` command."""
+
+    normals: NormalsConfig
+    segmentation: SegmentationConfig
+    grasp: GraspProposalConfig
+    suction: SuctionProposalConfig
+    push: PushProposalConfig
+    draw_top_k: int  # [-] proposals of each kind drawn in proposals.png
+
+    def __post_init__(self):
+        _check(0 <= self.draw_top_k <= 1000, "draw_top_k", f"must be in [0, 1000], got {self.draw_top_k}")
+# --- end proposals ---

@@ -40,3 +40,63 @@ planning:
   planner: {name: RRTConnect, time_budget_s: 1.0, simplify_time_s: 0.05, resolution: 0.02}
 
 limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
+
+# --- proposals ---
+# Analytic action proposals (perception/; `pgs propose`). Lengths [m]; angles [deg] where the key says so.
+proposals:
+  normals: {k_neighbors: 16, max_radius: 0.015}
+  segmentation:
+    method: euclidean              # euclidean | oracle (the simulator's masks: ablations only)
+    table_distance: 0.004          # [m] closer than this to the fitted table plane = table
+    table_fit_window: 0.01         # [m]
+    cluster_tolerance: 0.009       # [m] ~1.5x the 16,384-point cloud's spacing over the table
+    min_cluster_points: 8
+  grasp:
+    samples: 400                   # contact points sampled on the objects
+    min_samples_per_instance: 12
+    rotations: 8                   # closing-axis angles over [0, pi) (22.5 deg apart)
+    depths: [0.01, 0.02, 0.03]     # [m] fingertips beyond the sampled surface point (plus the deepest the table allows)
+    top_down: true
+    max_approach_tilt_deg: 45.0
+    friction: 0.5                  # conservative against the simulator's 0.8
+    width_margin: 0.005            # [m] per side
+    min_clearance: 0.002           # [m] per side
+    table_clearance: 0.004         # [m]
+    approach_distance: 0.05        # [m]
+    contact_band: 0.003            # [m]
+    pad_bins: 5
+    min_points: 3
+    collision_voxel: 0.003         # [m]
+    nms_distance: 0.03             # [m]
+    nms_angle_deg: 30.0
+    min_score: 0.05
+    max_proposals: 300
+  suction:
+    method: seal                   # seal (paper / Dex-Net 3.0) | normal_std (baseline)
+    ring_samples: 16
+    b: 500.0                       # [1/m]: sigma = 1 mm gives exp(-0.5) = 0.61
+    ring_search_radius: 0.004      # [m] ~0.7x the cloud spacing
+    ring_max_depth: 0.008          # [m]
+    interior_ring: true
+    normal_std_b: 5.0              # [1/rad]
+    threshold: 0.3                 # the paper's u
+    max_candidates: 3000
+    cup_clearance: 0.002           # [m]
+    approach_distance: 0.05        # [m]
+    nms_distance: 0.01             # [m]
+    max_proposals: 300
+  push:
+    center: null                   # [m] null: the table centre
+    protect_distance: 0.02         # [m]
+    height: 0.012                  # [m] lowest tool point above the table
+    stroke_step: 0.02              # [m]
+    max_stroke: 0.30               # [m]
+    overshoot: 0.03                # [m]
+    direction_offsets_deg: [0.0, -20.0, 20.0, -40.0, 40.0]
+    band_directions: true
+    tilts_deg: [0.0, 30.0]
+    path_clearance: 0.005          # [m]
+    table_margin: 0.02             # [m]
+    top_k_reach: 3
+  draw_top_k: 15
+# --- end proposals ---
