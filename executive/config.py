@@ -405,6 +405,7 @@ class GraspProposalConfig:
     table_clearance: float  # [m] every fingertip corner stays this far above the table
     approach_distance: float  # [m] straight approach stroke whose swept volume must be free
     contact_band: float  # [m] points within this of the extreme along the closing axis form a contact
+    side_view_angle_deg: float  # [deg] surfaces seen farther than this from face-on are observed sides
     pad_bins: int  # [-] bins across the pad width for the contact envelope
     min_points: int  # [-] least object points between the pads
     collision_voxel: float  # [m] voxel size of the cloud used for collision and contact tests
@@ -424,6 +425,7 @@ class GraspProposalConfig:
         _check(0.0 <= self.table_clearance <= 0.05, "table_clearance", f"must be in [0, 0.05] m, got {self.table_clearance}")
         _check(0.0 <= self.approach_distance <= 0.2, "approach_distance", f"must be in [0, 0.2] m, got {self.approach_distance}")
         _check(0.0005 <= self.contact_band <= 0.02, "contact_band", f"must be in [0.0005, 0.02] m, got {self.contact_band}")
+        _check(0.0 < self.side_view_angle_deg < 90.0, "side_view_angle_deg", f"must be in (0, 90) deg, got {self.side_view_angle_deg}")
         _check(1 <= self.pad_bins <= 16, "pad_bins", f"must be in [1, 16], got {self.pad_bins}")
         _check(1 <= self.min_points <= 100, "min_points", f"must be in [1, 100], got {self.min_points}")
         _check(0.0005 <= self.collision_voxel <= 0.01, "collision_voxel", f"must be in [0.0005, 0.01] m, got {self.collision_voxel}")
@@ -449,9 +451,11 @@ class SuctionProposalConfig:
     cup_clearance: float  # [m] radial margin around the cup and tube for the collision test
     approach_distance: float  # [m] straight approach stroke whose swept volume must be free
     nms_distance: float  # [m] non-maximum suppression radius of the proposal list
+    nms_angle_deg: float  # [deg] non-maximum suppression angle between approach axes
     max_proposals: int  # [-] at most this many after NMS (best first)
 
     def __post_init__(self):
+        _check(0.0 <= self.nms_angle_deg <= 180.0, "nms_angle_deg", f"must be in [0, 180] deg, got {self.nms_angle_deg}")
         _check(3 <= self.ring_samples <= 256, "ring_samples", f"must be in [3, 256], got {self.ring_samples}")
         _check(0.0 <= self.b <= 1e5, "b", f"must be in [0, 1e5] 1/m, got {self.b}")
         _check(0.0005 <= self.ring_search_radius <= 0.02, "ring_search_radius", f"must be in [0.0005, 0.02] m, got {self.ring_search_radius}")

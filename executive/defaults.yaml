@@ -64,6 +64,7 @@ proposals:
     table_clearance: 0.004         # [m]
     approach_distance: 0.05        # [m]
     contact_band: 0.003            # [m]
+    side_view_angle_deg: 60.0      # nearer face-on, a contact on a surface's rim takes its hidden side along the view ray
     pad_bins: 5
     min_points: 3
     collision_voxel: 0.003         # [m]
@@ -84,6 +85,7 @@ proposals:
     cup_clearance: 0.002           # [m]
     approach_distance: 0.05        # [m]
     nms_distance: 0.01             # [m]
+    nms_angle_deg: 30.0
     max_proposals: 300
   push:
     center: null                   # [m] null: the table centre

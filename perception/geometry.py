@@ -36,15 +36,19 @@ def frames_from_axes(x: np.ndarray, y: np.ndarray, z: np.ndarray, p: np.ndarray)
     return T
 
 
-def voxel_downsample(points: np.ndarray, voxel: float, labels: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+def voxel_downsample(
+    points: np.ndarray, voxel: float, labels: np.ndarray | None = None, values: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray | None, np.ndarray | None]:
     """Centroids of the points in each occupied voxel [m] (one per voxel and label when ``labels`` is given).
 
-    Returns ``(points (M, 3), labels (M,) or None)``. Keeping labels apart means a voxel straddling two
+    Returns ``(points (M, 3), labels (M,) or None, values (M, ...) or None)``: ``values`` per point
+    (e.g. normals) are averaged over each voxel. Keeping labels apart means a voxel straddling two
     objects yields one centroid per object instead of a point between them.
     """
     pts = np.asarray(points, dtype=float)
     if len(pts) == 0:
-        return pts.reshape(0, 3), (None if labels is None else np.asarray(labels)[:0])
+        return (pts.reshape(0, 3), None if labels is None else np.asarray(labels)[:0],
+                None if values is None else np.asarray(values)[:0])
     keys = np.floor(pts / voxel).astype(np.int64)
     if labels is not None:
         keys = np.column_stack([keys, np.asarray(labels, dtype=np.int64)])
@@ -53,11 +57,16 @@ def voxel_downsample(points: np.ndarray, voxel: float, labels: np.ndarray | None
     out = np.zeros((len(counts), 3))
     np.add.at(out, inverse, pts)
     out /= counts[:, None]
-    if labels is None:
-        return out, None
-    out_labels = np.empty(len(counts), dtype=np.asarray(labels).dtype)
-    out_labels[inverse] = labels
-    return out, out_labels
+    out_labels = out_values = None
+    if labels is not None:
+        out_labels = np.empty(len(counts), dtype=np.asarray(labels).dtype)
+        out_labels[inverse] = labels
+    if values is not None:
+        vals = np.asarray(values, dtype=float)
+        out_values = np.zeros((len(counts),) + vals.shape[1:])
+        np.add.at(out_values, inverse, vals)
+        out_values /= counts.reshape((-1,) + (1,) * (vals.ndim - 1))
+    return out, out_labels, out_values
 
 
 def fit_table_plane(points: np.ndarray, window: float, iterations: int = 3) -> tuple[np.ndarray, float]:

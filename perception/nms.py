@@ -45,7 +45,6 @@ def pose_nms(
     if distance <= 0.0:
         return order[:max_keep] if max_keep else order
     tree = cKDTree(T[:, :3, 3])
-    neighbours = tree.query_ball_point(T[:, :3, 3], distance)
     R = T[:, :3, :3]
     suppressed = np.zeros(n, dtype=bool)
     keep: list[int] = []
@@ -55,7 +54,7 @@ def pose_nms(
         keep.append(int(i))
         if max_keep is not None and len(keep) >= max_keep:
             break
-        nb = np.asarray(neighbours[i], dtype=int)
+        nb = np.asarray(tree.query_ball_point(T[i, :3, 3], distance), dtype=int)
         nb = nb[~suppressed[nb]]
         if angle is None:
             near = nb

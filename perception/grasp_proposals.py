@@ -1,0 +1,389 @@
+"""Parallel-jaw grasp proposals from a point cloud: antipodal sampling, model-free collision test, NMS.
+
+The method follows GPD's hand search and Drake's clutter demo: sample surface points on the objects,
+approach each along its inward surface normal (and straight down), turn the closing axis about the
+approach, slide the fingertips a few depths past the point, and keep the hands whose closing region
+holds the object and whose fingers and palm hold no point (GraspNet's model-free collision test, on
+a voxel-downsampled cloud). Then non-maximum suppression over position and rotation.
+
+Contacts and quality. In the hand frame (x across the pads, y closing, z approach) the contacts are
+the object's extreme points along y inside the closing region; the hand is centred between them and
+opens to the contact width plus a margin (at most the 50 mm stroke). A contact's normal is the mean
+over its patch (the points within ``contact_band`` of the extreme) of each point's surface normal
+where the camera sees that surface from the side (farther than ``side_view_angle_deg`` from face-on),
+and, for points on a surface that faces the camera, the normal of the hidden side below its rim,
+taken parallel to the view ray (the 2.5-D model of depth-image antipodal samplers such as Dex-Net's)
+and along the rim, whose direction is the least-squares slope of the contact envelope across the pad
+width. A single overhead view rarely sees the faces a parallel jaw squeezes; this model gives a box
+seen from above vertical side walls and a pen a round waist. The antipodal friction-angle test then
+asks that the line between the contacts (normal to the approach) lies inside both friction cones
+(half-angle ``atan(mu)``):
+
+    score = (1 - tan(theta_max) / mu) * support,
+
+with ``theta_max`` the larger of the two angles between the contact line and the inward contact
+normals (the line runs along the closing axis where the two contact patches overlap across the pad,
+as flat pads squeeze along it), and ``support`` the fraction of the pad width with object under it.
+
+Frames: world points; each proposal is ``T_world_tcp`` with z = approach, y = closing direction,
+origin midway between the pads at the TCP (tool_geometry: the fingertips are ``tip_z`` ahead).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from executive.config import GraspProposalConfig
+from perception.geometry import DOWN, frames_from_axes, normalize, orthonormal_basis, voxel_downsample
+from perception.nms import pose_nms
+from perception.tool_geometry import GripperGeometry
+
+#: Samples processed together (bounds memory: samples x approaches x rotations x neighbours).
+_CHUNK = 48
+#: Largest neighbourhood kept per sample (the collision cloud is voxelized, so this is rarely reached).
+_MAX_NEIGHBOURS = 2048
+#: Voxel [m] of the cloud the whole-hand (housing and approach sweep) test runs on.
+_HOUSING_VOXEL = 0.005
+
+
+@dataclass(frozen=True)
+class GraspProposals:
+    """Grasps, best first: ``T_world_tcp`` (n, 4, 4); ``width`` (n,) [m] the opening the collision test
+    passed (contact width + margins, <= max opening); ``contact_width`` (n,) [m] between the contacts;
+    ``score`` (n,) in (0, 1]; ``instance`` (n,) the instance id of the grasped object; ``contacts``
+    (n, 2, 3) world contact points (closing -y side first)."""
+
+    T_world_tcp: np.ndarray
+    width: np.ndarray
+    contact_width: np.ndarray
+    score: np.ndarray
+    instance: np.ndarray
+    contacts: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.score)
+
+    def take(self, idx: np.ndarray) -> "GraspProposals":
+        idx = np.asarray(idx, dtype=int)
+        return GraspProposals(self.T_world_tcp[idx], self.width[idx], self.contact_width[idx], self.score[idx],
+                              self.instance[idx], self.contacts[idx])
+
+    @staticmethod
+    def empty() -> "GraspProposals":
+        return GraspProposals(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int),
+                              np.zeros((0, 2, 3)))
+
+
+def allocate_samples(labels: np.ndarray, total: int, min_per_instance: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of sampled object points: ``total`` spread over instances by size, at least
+    ``min_per_instance`` each (or all of a smaller instance's points)."""
+    labels = np.asarray(labels)
+    ids, counts = np.unique(labels[labels >= 0], return_counts=True)
+    if len(ids) == 0:
+        return np.zeros(0, dtype=int)
+    share = np.maximum(np.round(total * counts / counts.sum()).astype(int), min_per_instance)
+    share = np.minimum(share, counts)
+    out = [rng.choice(np.flatnonzero(labels == i), size=k, replace=False) for i, k in zip(ids, share) if k > 0]
+    return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=int)
+
+
+def gripper_in_collision(
+    T_world_tcp: np.ndarray,
+    opening: np.ndarray,
+    tree: cKDTree,
+    points: np.ndarray,
+    geom: GripperGeometry,
+    approach_distance: float,
+    ignore_closing_region: bool = True,
+    fingers: bool = True,
+) -> np.ndarray:
+    """Model-free collision test of whole hands (N,) against cloud points (GraspNet-style).
+
+    A hand collides when a point lies in a finger (at ``opening`` (N,) [m]), or in the housing or the
+    volume it sweeps over the last ``approach_distance`` [m] of a straight approach along +z (the
+    fingers' own sweep lies inside the housing's). Points between the pads are the object and do not
+    count (``ignore_closing_region``). ``fingers=False`` tests the housing and its sweep only.
+    """
+    T = np.asarray(T_world_tcp, dtype=float)
+    n = len(T)
+    hit = np.zeros(n, dtype=bool)
+    if n == 0:
+        return hit
+    hx, hy = geom.housing_half
+    z0, z1 = geom.palm_z - geom.housing_height - approach_distance, geom.tip_z
+    half_y = np.maximum(hy, opening / 2 + geom.pad_thickness)
+    centre_local = np.array([0.0, 0.0, 0.5 * (z0 + z1)])
+    centres = T[:, :3, :3] @ centre_local + T[:, :3, 3]
+    radius = np.sqrt(max(hx, geom.pad_half_width) ** 2 + half_y**2 + (0.5 * (z1 - z0)) ** 2)
+    lists = tree.query_ball_point(centres, radius, workers=-1)
+    lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
+    if lens.sum() == 0:
+        return hit
+    flat = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if len(x)])
+    owner = np.repeat(np.arange(n), lens)
+    local = np.einsum("nji,nj->ni", T[owner, :3, :3], points[flat] - T[owner, :3, 3])
+    x, y, z = local[:, 0], local[:, 1], local[:, 2]
+    half_open = opening[owner] / 2
+    housing = (np.abs(x) <= hx) & (np.abs(y) <= hy) & (z >= z0) & (z <= geom.palm_z)
+    finger = (np.abs(x) <= geom.pad_half_width) & (z >= geom.palm_z) & (z <= geom.tip_z) & \
+        (np.abs(y) >= half_open) & (np.abs(y) <= half_open + geom.pad_thickness)
+    bad = housing | finger if fingers else housing
+    if not ignore_closing_region:
+        bad |= (np.abs(x) <= geom.pad_half_width) & (z >= geom.palm_z) & (z <= geom.tip_z) & (np.abs(y) < half_open)
+    np.logical_or.at(hit, owner[bad], True)
+    return hit
+
+
+def cloud_spacing(tree: cKDTree, points: np.ndarray) -> float:
+    """Median distance [m] from ``points`` to their nearest other point of the tree's cloud."""
+    if len(points) == 0 or tree.n < 2:
+        return 0.0
+    d, _ = tree.query(points, k=2, workers=-1)
+    return float(np.median(d[:, 1]))
+
+
+def propose_grasps(
+    points: np.ndarray,
+    normals: np.ndarray,
+    labels: np.ndarray,
+    table_normal: np.ndarray,
+    table_offset: float,
+    cfg: GraspProposalConfig,
+    geom: GripperGeometry,
+    rng: np.random.Generator,
+    viewpoint: np.ndarray | None = None,
+) -> GraspProposals:
+    """Grasp proposals on the instances of a world cloud.
+
+    Args:
+        points: (N, 3) world [m].
+        normals: (N, 3) unit outward normals (perception.normals).
+        labels: (N,) instance id per point (< 0: table / noise, never grasped, always an obstacle).
+        table_normal, table_offset: the table plane ``n . x = c`` (fingertips stay above it).
+        cfg: the ``proposals.grasp`` settings.
+        geom: the gripper (perception.tool_geometry.gripper_geometry()).
+        rng: for sampling the contact points.
+        viewpoint: camera centre in world (3,); None: views straight down.
+    """
+    pts = np.asarray(points, dtype=float)
+    nrm = np.asarray(normals, dtype=float)
+    labels = np.asarray(labels, dtype=np.int64)
+    n_up = np.asarray(table_normal, dtype=float)
+    samples = allocate_samples(labels, cfg.samples, cfg.min_samples_per_instance, rng)
+    if len(samples) == 0:
+        return GraspProposals.empty()
+    coll_pts, coll_lab, coll_nrm = voxel_downsample(pts, cfg.collision_voxel, labels, nrm)
+    coll_nrm = normalize(coll_nrm)
+    view = normalize(coll_pts - viewpoint) if viewpoint is not None else np.broadcast_to(DOWN, coll_pts.shape)
+    side_seen = np.abs(np.sum(coll_nrm * view, axis=1)) < np.cos(np.radians(cfg.side_view_angle_deg))
+    tree = cKDTree(coll_pts)
+    spacing = cloud_spacing(tree, pts[samples])
+    W = geom.max_opening
+    depth_cap = geom.closing_depth
+    y_reach = W / 2 + cfg.width_margin + spacing / 2 + geom.pad_thickness
+    r_nb = float(np.sqrt(y_reach**2 + geom.pad_half_width**2 + depth_cap**2))
+
+    p_s, n_s, l_s = pts[samples], nrm[samples], labels[samples]
+    # Approaches (S, 2, 3): along the inward normal, and straight down; each kept if not tilted too far.
+    appr = np.stack([-n_s, np.broadcast_to(DOWN, n_s.shape)], axis=1)
+    a_ok = appr @ DOWN >= np.cos(np.radians(cfg.max_approach_tilt_deg)) - 1e-9
+    duplicate = a_ok[:, 0] & (np.sum(appr[:, 0] * appr[:, 1], axis=1) >= np.cos(np.radians(10.0)))
+    a_ok[:, 1] &= cfg.top_down & ~duplicate
+
+    counts = tree.query_ball_point(p_s, r_nb, return_length=True, workers=-1)
+    K = int(min(max(int(np.max(counts)), 1), _MAX_NEIGHBOURS))
+    dist, idx = tree.query(p_s, k=K, distance_upper_bound=r_nb, workers=-1)
+    if K == 1:
+        dist, idx = dist[:, None], idx[:, None]
+    nb_valid = np.isfinite(dist)
+    idx = np.where(nb_valid, idx, 0)
+
+    search = _HandSearch(cfg, geom, n_up, table_offset, spacing)
+    found = []
+    for a0 in range(0, len(samples), _CHUNK):
+        sl = slice(a0, a0 + _CHUNK)
+        ix = idx[sl]
+        res = search.run(p_s[sl], appr[sl], a_ok[sl], l_s[sl], coll_pts[ix], coll_lab[ix], coll_nrm[ix], view[ix],
+                         side_seen[ix], nb_valid[sl])
+        if res is not None:
+            found.append(res)
+    if not found:
+        return GraspProposals.empty()
+    T, opening, cw, score, inst, contacts = (np.concatenate(c) for c in zip(*found))
+    if len(score) == 0:
+        return GraspProposals.empty()
+
+    # Whole-hand checks on the survivors: table under every low corner, housing + approach sweep.
+    corners = np.stack([geom.low_corners(o) for o in opening])  # (n, 12, 3) TCP frame
+    corners_w = np.einsum("nij,nkj->nki", T[:, :3, :3], corners) + T[:, None, :3, 3]
+    above = np.all(corners_w @ n_up - table_offset >= cfg.table_clearance - 1e-9, axis=1)
+    keep = above & (score >= cfg.min_score)
+    # The housing is big: a coarser cloud (at least 5 mm voxels) is precise enough there and much faster.
+    coarse = voxel_downsample(coll_pts, max(cfg.collision_voxel, _HOUSING_VOXEL))[0]
+    keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(coarse), coarse, geom,
+                                         cfg.approach_distance, fingers=False)
+    T, opening, cw, score, inst, contacts = T[keep], opening[keep], cw[keep], score[keep], inst[keep], contacts[keep]
+    order = pose_nms(T, score, cfg.nms_distance, np.radians(cfg.nms_angle_deg), symmetric_z=True, max_keep=cfg.max_proposals)
+    return GraspProposals(T[order], opening[order], cw[order], score[order], inst[order], contacts[order])
+
+
+class _HandSearch:
+    """The closing-region tests of :func:`propose_grasps` for a chunk of samples."""
+
+    def __init__(self, cfg: GraspProposalConfig, geom: GripperGeometry, n_up: np.ndarray, table_offset: float, spacing: float):
+        self.cfg, self.geom = cfg, geom
+        self.n_up, self.table_offset = n_up, table_offset
+        self.spacing = spacing
+        # Observed extremes lie up to about half a point spacing inside the true surface.
+        self.margin = cfg.width_margin + spacing / 2
+        self.min_clear = cfg.min_clearance + spacing / 2
+        # Object extents are measured out to where a finger could reach (beyond W / 2: too wide).
+        self.y_reach = geom.max_opening / 2 + self.margin + geom.pad_thickness
+        theta = np.arange(cfg.rotations) * np.pi / cfg.rotations
+        self.cth, self.sth = np.cos(theta), np.sin(theta)
+        self.depths = np.minimum(np.asarray(cfg.depths, dtype=float), geom.closing_depth)
+        # Envelope bins no narrower than the point spacing (else sparse clouds leave most of them empty).
+        n_bins = int(np.clip(np.floor(2 * geom.pad_half_width / max(spacing, 1e-6)), 2, max(cfg.pad_bins, 2)))
+        n_bins = min(n_bins, cfg.pad_bins) if cfg.pad_bins >= 2 else 1
+        edges = np.linspace(-geom.pad_half_width, geom.pad_half_width, n_bins + 1)
+        self.bin_x = 0.5 * (edges[:-1] + edges[1:])
+
+    def run(self, p, appr, a_ok, lab_s, nb_pts, nb_lab, nb_nrm, nb_view, nb_side, nb_valid):
+        cfg, g = self.cfg, self.geom
+        cth, sth = self.cth, self.sth
+        W, hw, t_pad, L = g.max_opening, g.pad_half_width, g.pad_thickness, g.closing_depth
+        e1, e2 = orthonormal_basis(appr)  # (S, A, 3)
+        V = nb_pts - p[:, None, :]  # (S, K, 3)
+        u = np.einsum("skd,sad->sak", V, e1)[:, :, None, :]
+        v = np.einsum("skd,sad->sak", V, e2)[:, :, None, :]
+        w = np.einsum("skd,sad->sak", V, appr)[:, :, None, :]  # depth along the approach from the sample
+        c4, s4 = cth[None, None, :, None], sth[None, None, :, None]
+        x = u * c4 + v * s4  # (S, A, R, K)
+        y = -u * s4 + v * c4
+        valid = nb_valid[:, None, None, :]
+        same = (nb_lab == lab_s[:, None])[:, None, None, :]
+        in_x = np.abs(x) <= hw
+        # Hand axes per (sample, approach, rotation).
+        xa = e1[:, :, None, :] * cth[None, None, :, None] + e2[:, :, None, :] * sth[None, None, :, None]
+        ya = -e1[:, :, None, :] * sth[None, None, :, None] + e2[:, :, None, :] * cth[None, None, :, None]
+        za = np.broadcast_to(appr[:, :, None, :], xa.shape)
+        # The deepest fingertip depth the table allows (tip corners at full opening) is one more depth.
+        h_p = p @ self.n_up - self.table_offset
+        down = -(za @ self.n_up)
+        drop = hw * np.abs(xa @ self.n_up) + (W / 2 + t_pad) * np.abs(ya @ self.n_up)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d_table = np.where(down > 1e-3, (h_p[:, None, None] - cfg.table_clearance - drop) / down, np.inf)
+        d_table = np.minimum(d_table, L)
+        depth_sets = [np.full(d_table.shape, d) for d in self.depths]
+        depth_sets.append(np.where((d_table > 0) & (d_table < self.depths.max()), d_table, np.nan))
+
+        out = []
+        for d in depth_sets:
+            usable = a_ok[:, :, None] & np.isfinite(d) & (d <= d_table + 1e-9)
+            if not usable.any():
+                continue
+            dd = d[..., None]
+            band = valid & (w >= dd - L) & (w <= dd) & in_x
+            obj = band & same & (np.abs(y) <= self.y_reach)
+            cnt = obj.sum(-1)
+            good = usable & (cnt >= cfg.min_points)
+            if not good.any():
+                continue
+            ymin = np.where(obj, y, np.inf).min(-1)
+            ymax = np.where(obj, y, -np.inf).max(-1)
+            cw = np.where(good, ymax - ymin, 0.0)
+            opening = np.minimum(cw + 2 * self.margin, W)
+            good &= opening - cw >= 2 * self.min_clear - 1e-9
+            with np.errstate(invalid="ignore"):
+                c = np.where(good, 0.5 * (ymin + ymax), 0.0)
+            yc = np.abs(y - c[..., None])
+            ho = opening[..., None] / 2
+            good &= ~(band & ~same & (yc < ho)).any(-1)  # nothing else between the pads
+            good &= ~(band & (yc >= ho) & (yc <= ho + t_pad)).any(-1)  # nothing in the fingers
+            if not good.any():
+                continue
+            si, ai, ri = np.nonzero(good)
+            q = self._quality(x[si, ai, ri], y[si, ai, ri], w[si, ai, 0], obj[si, ai, ri], ymin[si, ai, ri],
+                              ymax[si, ai, ri], xa[si, ai, ri], ya[si, ai, ri], nb_nrm[si], nb_view[si], nb_side[si])
+            score, x_lo, x_hi, w_lo, w_hi = q
+            keep = score > 0
+            si, ai, ri = si[keep], ai[keep], ri[keep]
+            X, Y, Z = xa[si, ai, ri], ya[si, ai, ri], za[si, ai, ri]
+            csel = c[si, ai, ri]
+            tcp = p[si] + Z * (d[si, ai, ri] - g.tip_z)[:, None] + Y * csel[:, None]
+            T = frames_from_axes(X, Y, Z, tcp)
+            con = np.stack([
+                p[si] + X * x_lo[keep, None] + Y * ymin[si, ai, ri, None] + Z * w_lo[keep, None],
+                p[si] + X * x_hi[keep, None] + Y * ymax[si, ai, ri, None] + Z * w_hi[keep, None],
+            ], axis=1)
+            out.append((T, opening[si, ai, ri], cw[si, ai, ri], score[keep], lab_s[si], con))
+        if not out:
+            return None
+        return tuple(np.concatenate(c) for c in zip(*out))
+
+    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side):
+        """Friction-angle quality times pad support for n candidates (arrays (n, K) / (n, 3) / (n, K, 3))."""
+        cfg, hw = self.cfg, self.geom.pad_half_width
+        nbins = len(self.bin_x)
+        b = np.clip(((x + hw) / (2 * hw) * nbins).astype(np.int64), 0, nbins - 1)
+        env_lo = np.full(x.shape[:1] + (nbins,), np.inf)
+        env_hi = np.full(x.shape[:1] + (nbins,), -np.inf)
+        for k in range(nbins):
+            mk = obj & (b == k)
+            env_lo[:, k] = np.where(mk, y, np.inf).min(-1)
+            env_hi[:, k] = np.where(mk, y, -np.inf).max(-1)
+        occ = np.isfinite(env_lo)
+        slope_lo = _envelope_slope(self.bin_x, env_lo, occ)
+        slope_hi = _envelope_slope(self.bin_x, env_hi, occ)
+        patch_lo = obj & (y <= ymin[:, None] + cfg.contact_band)
+        patch_hi = obj & (y >= ymax[:, None] - cfg.contact_band)
+        m_lo = self._contact_normal(patch_lo, slope_lo, -Y, X, Y, nrm, view, side)
+        m_hi = self._contact_normal(patch_hi, slope_hi, Y, X, Y, nrm, view, side)
+        x_lo, x_hi = _patch_mean(x, patch_lo), _patch_mean(x, patch_hi)
+        # The squeezing line runs along y through both patches where their spans across the pad
+        # overlap; otherwise it joins their nearest ends.
+        lo_min, lo_max = np.where(patch_lo, x, np.inf).min(-1), np.where(patch_lo, x, -np.inf).max(-1)
+        hi_min, hi_max = np.where(patch_hi, x, np.inf).min(-1), np.where(patch_hi, x, -np.inf).max(-1)
+        offset = np.where(hi_min > lo_max, hi_min - lo_max, np.where(lo_min > hi_max, hi_max - lo_min, 0.0))
+        line = normalize(X * offset[:, None] + Y * (ymax - ymin)[:, None])
+        cos_min = np.clip(np.minimum(-np.sum(line * m_lo, -1), np.sum(line * m_hi, -1)), -1.0, 1.0)
+        tan_max = np.sqrt(np.maximum(1.0 - cos_min**2, 0.0)) / np.maximum(cos_min, 1e-9)
+        quality = np.where(cos_min > 0, 1.0 - tan_max / cfg.friction, 0.0)
+        xs_min = np.where(obj, x, np.inf).min(-1)
+        xs_max = np.where(obj, x, -np.inf).max(-1)
+        support = np.clip((xs_max - xs_min + self.spacing) / (2 * hw), 0.0, 1.0)
+        score = np.where(quality > 0, quality * support, 0.0)
+        return score, x_lo, x_hi, _patch_mean(w, patch_lo), _patch_mean(w, patch_hi)
+
+    @staticmethod
+    def _contact_normal(patch, slope, outward, X, Y, nrm, view, side):
+        """Outward contact normals (n, 3): observed side normals, and the hidden side under a rim."""
+        seen = (patch & side).astype(float)
+        facing = (patch & ~side).astype(float)
+        observed = np.einsum("nk,nkd->nd", seen, nrm)
+        v_mean = normalize(np.einsum("nk,nkd->nd", facing, view))
+        tangent = normalize(X + slope[:, None] * Y)
+        rim = normalize(np.cross(v_mean, tangent))
+        rim *= np.where(np.sum(rim * outward, -1) < 0, -1.0, 1.0)[:, None]
+        return normalize(observed + facing.sum(-1)[:, None] * rim)
+
+
+def _envelope_slope(bin_x: np.ndarray, env: np.ndarray, occ: np.ndarray) -> np.ndarray:
+    """Least-squares slope dy/dx of the envelope over the occupied bins (0 with fewer than two)."""
+    wgt = occ.astype(float)
+    n = np.maximum(wgt.sum(-1), 1.0)
+    xm = (wgt * bin_x).sum(-1) / n
+    e = np.where(occ, env, 0.0)
+    ym = (wgt * e).sum(-1) / n
+    dx = (bin_x - xm[..., None]) * wgt
+    sxx = (dx * dx).sum(-1)
+    sxy = (dx * (e - ym[..., None])).sum(-1)
+    return np.where(sxx > 1e-12, sxy / np.maximum(sxx, 1e-12), 0.0)
+
+
+def _patch_mean(values: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    n = mask.sum(-1)
+    return np.where(n > 0, np.where(mask, values, 0.0).sum(-1) / np.maximum(n, 1), 0.0)
