@@ -22,7 +22,9 @@ class Observation:
     optional: ``normals`` (N, 3) unit outward normals known beforehand (e.g. exact mesh normals of a
     synthetic cloud; otherwise the scorer estimates them), ``point_seg`` (N,) the simulator's id per point (0 background, 1 table, 2.. objects; for
     the ``oracle`` segmentation only), ``depth`` (H, W) [m] and ``K`` (3, 3), ``T_world_camera`` (4, 4)
-    (OpenCV camera frame) for drawing and the image form of pushes, ``cloud_pixel`` (N, 2) row, col.
+    (OpenCV camera frame) for drawing and the image form of pushes, ``xyz_image`` (H, W, 3) the
+    organized world points (NaN where invalid; the suction ring test reads it at camera resolution),
+    ``cloud_pixel`` (N, 2) row, col.
     """
 
     points: np.ndarray
@@ -32,6 +34,7 @@ class Observation:
     depth: np.ndarray | None = None
     K: np.ndarray | None = None
     T_world_camera: np.ndarray | None = None
+    xyz_image: np.ndarray | None = None
     cloud_pixel: np.ndarray | None = None
 
     def __post_init__(self):
@@ -64,8 +67,11 @@ class Observation:
         pix = np.asarray(capture.cloud_pixel)
         seg = np.asarray(capture.seg)[pix[:, 0], pix[:, 1]] if getattr(capture, "seg", None) is not None else None
         T = np.asarray(capture.T_world_camera, dtype=float)
+        xyz = np.array(capture.xyz_world, dtype=float)
+        xyz[~np.asarray(capture.valid, dtype=bool)] = np.nan
         return cls(points=np.asarray(capture.cloud, dtype=float), viewpoint=T[:3, 3].copy(), point_seg=seg,
-                   depth=np.asarray(capture.depth), K=np.asarray(capture.K, dtype=float), T_world_camera=T, cloud_pixel=pix)
+                   depth=np.asarray(capture.depth), K=np.asarray(capture.K, dtype=float), T_world_camera=T,
+                   xyz_image=xyz, cloud_pixel=pix)
 
     @classmethod
     def from_cloud_file(cls, path: str | Path) -> "Observation":
@@ -98,4 +104,16 @@ class Observation:
             seg_img = np.load(seg_file)
             seg = seg_img[pix[:, 0], pix[:, 1]]
         viewpoint = T[:3, 3].copy() if T is not None else None
-        return cls(points=pts, viewpoint=viewpoint, point_seg=seg, depth=depth, K=K, T_world_camera=T, cloud_pixel=pix)
+        xyz = depth_to_xyz(depth, K, T) if depth is not None and K is not None else None
+        return cls(points=pts, viewpoint=viewpoint, point_seg=seg, depth=depth, K=K, T_world_camera=T, xyz_image=xyz,
+                   cloud_pixel=pix)
+
+
+def depth_to_xyz(depth: np.ndarray, K: np.ndarray, T_world_camera: np.ndarray) -> np.ndarray:
+    """World points (H, W, 3) [m] of a depth image (camera z [m], 0 = invalid -> NaN)."""
+    d = np.asarray(depth, dtype=float)
+    rows, cols = np.mgrid[0:d.shape[0], 0:d.shape[1]]
+    cam = np.stack([(cols - K[0, 2]) / K[0, 0] * d, (rows - K[1, 2]) / K[1, 1] * d, d], axis=-1)
+    xyz = cam @ np.asarray(T_world_camera)[:3, :3].T + np.asarray(T_world_camera)[:3, 3]
+    xyz[d <= 0] = np.nan
+    return xyz

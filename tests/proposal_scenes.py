@@ -55,8 +55,14 @@ def overhead_observation(meshes, n_points=16384, pixel_size=None, rng=None, nois
         ray = pts - np.asarray(CAMERA)
         ray /= np.linalg.norm(ray, axis=1, keepdims=True)
         pts = pts + ray * rng.normal(0.0, noise, size=(len(pts), 1))
+        full = view.xyz_world.astype(float)
+        ray_img = full - np.asarray(CAMERA)
+        ray_img /= np.linalg.norm(ray_img, axis=-1, keepdims=True)
+        full = full + ray_img * rng.normal(0.0, noise, size=full.shape[:2] + (1,))
+        full[rows, cols] = pts
+        view = type(view)(view.depth, full, view.seg, view.K, view.T_world_camera)
     return Observation(points=pts, viewpoint=np.asarray(CAMERA), point_seg=view.seg[rows, cols], depth=view.depth,
-                       K=K, T_world_camera=T, cloud_pixel=np.column_stack([rows, cols]))
+                       K=K, T_world_camera=T, xyz_image=view.xyz_world.astype(float), cloud_pixel=np.column_stack([rows, cols]))
 
 
 def surface_observation(meshes, spacing=0.002, rng=None, table=True) -> Observation:
