@@ -380,13 +380,18 @@ class SegmentationConfig:
     table_distance: float  # [m] points closer than this to the fitted table plane are table
     table_fit_window: float  # [m] points with |z| below this take part in the table-plane fit
     cluster_tolerance: float  # [m] points closer than this join one instance
-    min_cluster_points: int  # [-] smaller clusters are noise
+    min_cluster_points: int  # [-] smaller clusters are noise (counted in cloud points)
+    use_image: bool  # cluster the organized XYZ image (denser than the cloud) when the observation has one
+    image_voxel: float  # [m] the image's object points are voxelized to this before clustering
+    image_cluster_tolerance: float  # [m] clustering distance on the voxelized image points
 
     def __post_init__(self):
         _check(0.0005 <= self.table_distance <= 0.02, "table_distance", f"must be in [0.0005, 0.02] m, got {self.table_distance}")
         _check(self.table_distance <= self.table_fit_window <= 0.05, "table_fit_window", f"must be in [table_distance, 0.05] m, got {self.table_fit_window}")
         _check(0.002 <= self.cluster_tolerance <= 0.05, "cluster_tolerance", f"must be in [0.002, 0.05] m, got {self.cluster_tolerance}")
         _check(1 <= self.min_cluster_points <= 1000, "min_cluster_points", f"must be in [1, 1000], got {self.min_cluster_points}")
+        _check(0.0005 <= self.image_voxel <= 0.01, "image_voxel", f"must be in [0.0005, 0.01] m, got {self.image_voxel}")
+        _check(self.image_voxel < self.image_cluster_tolerance <= 0.05, "image_cluster_tolerance", f"must be in (image_voxel, 0.05] m, got {self.image_cluster_tolerance}")
 
 
 @dataclass(frozen=True)

@@ -51,6 +51,9 @@ proposals:
     table_fit_window: 0.01         # [m]
     cluster_tolerance: 0.009       # [m] ~1.5x the 16,384-point cloud's spacing over the table
     min_cluster_points: 8
+    use_image: true                # cluster the organized XYZ image when there is one (denser than the cloud)
+    image_voxel: 0.0025            # [m]
+    image_cluster_tolerance: 0.005 # [m]
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12

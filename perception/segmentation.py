@@ -3,7 +3,7 @@
 Baseline (``euclidean``): fit the table plane (world z = 0 by contract, refined by least squares),
 drop the points on it, and group the rest into instances as the connected components of the graph
 that joins points closer than ``cluster_tolerance`` (PCL's Euclidean cluster extraction, on a scipy
-k-d tree and ``scipy.sparse.csgraph``). Objects that touch merge into one instance: the known limit
+k-d tree and ``scipy.sparse.csgraph``); with the organized XYZ image, on its denser points. Objects that touch merge into one instance: the known limit
 of the method, which the learned branch of the paper (UOIS-style centre votes) addresses.
 
 ``oracle``: the instances are read from the simulator's per-pixel object ids (``Capture.seg``: 0
@@ -23,7 +23,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from perception.geometry import fit_table_plane
+from perception.geometry import fit_table_plane, voxel_downsample
 
 TABLE = -1  #: label of table (and background) points
 NOISE = -2  #: label of object points in clusters too small to be an instance
@@ -77,32 +77,68 @@ def table_mask(points: np.ndarray, distance: float, fit_window: float) -> tuple[
     return np.asarray(points) @ n - c < distance, n, c
 
 
+def _cluster(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Connected components of the graph joining points closer than ``tolerance``: (labels, sizes)."""
+    tree = cKDTree(points)
+    pairs = tree.query_pairs(tolerance, output_type="ndarray")
+    graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points)))
+    _, comp = connected_components(graph, directed=False)
+    return comp, np.bincount(comp)
+
+
+def _rank_by_size(comp: np.ndarray, sizes: np.ndarray, min_points: int) -> np.ndarray:
+    """Instance id per component: 0, 1, ... by decreasing size (ties: smallest member index), NOISE if small."""
+    big = np.flatnonzero(sizes >= min_points)
+    first = np.full(len(sizes), len(comp))
+    np.minimum.at(first, comp, np.arange(len(comp)))
+    order = big[np.lexsort((first[big], -sizes[big]))]
+    rank = np.full(len(sizes), NOISE, dtype=np.int64)
+    rank[order] = np.arange(len(order))
+    return rank
+
+
 def euclidean_segmentation(
     points: np.ndarray,
     table_distance: float,
     table_fit_window: float,
     cluster_tolerance: float,
     min_cluster_points: int,
+    xyz_image: np.ndarray | None = None,
+    image_voxel: float = 0.0025,
+    image_cluster_tolerance: float = 0.005,
 ) -> Segmentation:
-    """Table removal and Euclidean clustering of ``points`` (N, 3) in world [m]."""
+    """Table removal and Euclidean clustering of ``points`` (N, 3) in world [m].
+
+    With ``xyz_image`` (H, W, 3) (the organized points the cloud was drawn from, NaN where invalid),
+    the clusters are found on the image's object points, voxelized to ``image_voxel``, with the
+    tighter ``image_cluster_tolerance`` (the image is much denser than a 16,384-point cloud, whose
+    random gaps would split thin objects such as pens and whose spacing would merge objects a few
+    millimetres apart); each cloud point then takes the cluster of its nearest image voxel.
+    """
     pts = np.asarray(points, dtype=float)
     on_table, n, c = table_mask(pts, table_distance, table_fit_window)
     labels = np.full(len(pts), TABLE, dtype=np.int64)
     obj = np.flatnonzero(~on_table)
-    if len(obj):
-        tree = cKDTree(pts[obj])
-        pairs = tree.query_pairs(cluster_tolerance, output_type="ndarray")
-        graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(obj), len(obj)))
-        _, comp = connected_components(graph, directed=False)
-        sizes = np.bincount(comp)
-        big = np.flatnonzero(sizes >= min_cluster_points)
-        rank = np.full(len(sizes), NOISE, dtype=np.int64)
-        # Ids by decreasing size; ties broken by the smallest point index (deterministic).
-        first = np.full(len(sizes), len(obj))
-        np.minimum.at(first, comp, np.arange(len(obj)))
-        order = big[np.lexsort((first[big], -sizes[big]))]
-        rank[order] = np.arange(len(order))
-        labels[obj] = rank[comp]
+    if len(obj) == 0:
+        return Segmentation((), labels, n, c, "euclidean")
+    if xyz_image is not None:
+        img = np.asarray(xyz_image, dtype=float).reshape(-1, 3)
+        img = img[np.all(np.isfinite(img), axis=1)]
+        img = img[img @ n - c >= table_distance]
+        vox = voxel_downsample(img, image_voxel)[0] if len(img) else img
+        if len(vox):
+            comp, _ = _cluster(vox, image_cluster_tolerance)
+            d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel), workers=-1)
+            found = np.isfinite(d)
+            point_comp = np.where(found, comp[np.minimum(nearest, len(vox) - 1)], -1)
+            # Sizes in cloud points; cloud points far from every image voxel fall back to their own cluster.
+            own, _ = _cluster(pts[obj], cluster_tolerance)
+            point_comp = np.where(found, point_comp, comp.max() + 1 + own)
+            _, point_comp = np.unique(point_comp, return_inverse=True)
+            labels[obj] = _rank_by_size(point_comp, np.bincount(point_comp), min_cluster_points)[point_comp]
+            return Segmentation(_instances(pts, labels), labels, n, c, "euclidean")
+    comp, sizes = _cluster(pts[obj], cluster_tolerance)
+    labels[obj] = _rank_by_size(comp, sizes, min_cluster_points)[comp]
     return Segmentation(_instances(pts, labels), labels, n, c, "euclidean")
 
 

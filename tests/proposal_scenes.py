@@ -6,11 +6,14 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from perception.raycast import intrinsics, look_down_camera, render_view
 from perception.observation import Observation
+from perception.synthetic_view import overhead_observation
 
-CAMERA = (0.60, 0.0, 1.30)  # [m] the shipped overhead sensor position
-TABLE = ((0.15, 0.57), (-0.68, 0.68))  # [m] x and y ranges of the shipped table
+from executive.config import load_config
+
+_WORLD = load_config().world
+CAMERA = tuple(_WORLD.camera.position)  # [m] the shipped overhead sensor
+TABLE = (_WORLD.table.x_range, _WORLD.table.y_range)  # [m] x and y ranges of the shipped table
 
 
 def box(size, xy=(0.4, 0.0), yaw=0.0, z=0.0) -> trimesh.Trimesh:
@@ -31,38 +34,10 @@ def pen(radius=0.005, length=0.14, xy=(0.4, 0.0), yaw=0.0) -> trimesh.Trimesh:
     return m
 
 
-def overhead_observation(meshes, n_points=16384, pixel_size=None, rng=None, noise=0.0) -> Observation:
-    """The overhead view of ``meshes`` on the table as an :class:`Observation` with oracle ids.
-
-    The image is sized so the table yields a little more than ``n_points`` valid pixels, which are then
-    subsampled to ``n_points`` (as the sensor's cloud). ``noise`` [m]: Gaussian noise along the rays.
-    """
-    rng = rng or np.random.default_rng(0)
-    K_full = intrinsics(1032, 772, 45.0)
-    T = look_down_camera(CAMERA)
-    # Table area in pixels at full resolution -> scale to about 1.3 n_points valid pixels.
-    area_m2 = (TABLE[0][1] - TABLE[0][0]) * (TABLE[1][1] - TABLE[1][0])
-    px_m = K_full[0, 0] / CAMERA[2]
-    scale = np.sqrt(1.3 * n_points / (area_m2 * px_m**2)) if pixel_size is None else pixel_size
-    w, h = int(1032 * scale), int(772 * scale)
-    K = intrinsics(w, h, 45.0)
-    view = render_view([m.triangles for m in meshes], K, T, w, h, TABLE)
-    rows, cols = np.nonzero(view.valid)
-    pick = rng.choice(len(rows), size=min(n_points, len(rows)), replace=False)
-    rows, cols = rows[pick], cols[pick]
-    pts = view.xyz_world[rows, cols].astype(float)
-    if noise > 0:
-        ray = pts - np.asarray(CAMERA)
-        ray /= np.linalg.norm(ray, axis=1, keepdims=True)
-        pts = pts + ray * rng.normal(0.0, noise, size=(len(pts), 1))
-        full = view.xyz_world.astype(float)
-        ray_img = full - np.asarray(CAMERA)
-        ray_img /= np.linalg.norm(ray_img, axis=-1, keepdims=True)
-        full = full + ray_img * rng.normal(0.0, noise, size=full.shape[:2] + (1,))
-        full[rows, cols] = pts
-        view = type(view)(view.depth, full, view.seg, view.K, view.T_world_camera)
-    return Observation(points=pts, viewpoint=np.asarray(CAMERA), point_seg=view.seg[rows, cols], depth=view.depth,
-                       K=K, T_world_camera=T, xyz_image=view.xyz_world.astype(float), cloud_pixel=np.column_stack([rows, cols]))
+def overhead(meshes, n_points=16384, rng=None, noise=0.0) -> Observation:
+    """The shipped overhead sensor's view of ``meshes`` on the table (ray cast), as an Observation."""
+    cam = _WORLD.camera
+    return overhead_observation(meshes, CAMERA, cam.fovy_deg, cam.resolution, TABLE[0], TABLE[1], n_points, rng, noise)
 
 
 def surface_observation(meshes, spacing=0.002, rng=None, table=True) -> Observation:
