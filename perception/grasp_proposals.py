@@ -11,8 +11,8 @@ the object's extreme points along y inside the closing region; the hand is centr
 opens to the contact width plus a margin (at most the 50 mm stroke). A contact's normal is the mean
 over its patch (the points within ``contact_band`` of the extreme) of each point's surface normal
 where the camera sees that surface from the side (farther than ``side_view_angle_deg`` from face-on),
-and, for points on a surface that faces the camera, the normal of the hidden side below its rim,
-taken parallel to the view ray (the 2.5-D model of depth-image antipodal samplers such as Dex-Net's)
+and, for points on a surface that faces the camera, the normal of the hidden side below its rim (where the object does not go on
+beyond the contact in the pad's slab), taken parallel to the view ray (the 2.5-D model of depth-image antipodal samplers such as Dex-Net's)
 and along the rim, whose direction is the least-squares slope of the contact envelope across the pad
 width. A single overhead view rarely sees the faces a parallel jaw squeezes; this model gives a box
 seen from above vertical side walls and a pen a round waist. The antipodal friction-angle test then
@@ -23,7 +23,9 @@ asks that the line between the contacts (normal to the approach) lies inside bot
 
 with ``theta_max`` the larger of the two angles between the contact line and the inward contact
 normals (the line runs along the closing axis where the two contact patches overlap across the pad,
-as flat pads squeeze along it), and ``support`` the fraction of the pad width with object under it.
+as flat pads squeeze along it), and ``support`` the pads' hold on the object: the fraction of the pad
+width with object under it times the depth the pads reach past the object's top in the closing region,
+as a fraction of half the pad length (capped at 1; deeper grasps hold better).
 
 Frames: world points; each proposal is ``T_world_tcp`` with z = approach, y = closing direction,
 origin midway between the pads at the TCP (tool_geometry: the fingertips are ``tip_z`` ahead).
@@ -39,10 +41,12 @@ from scipy.spatial import cKDTree
 from executive.config import GraspProposalConfig
 from perception.geometry import DOWN, frames_from_axes, normalize, orthonormal_basis, voxel_downsample
 from perception.nms import pose_nms
+from perception.normals import estimate_normals
+from perception.segmentation import TABLE
 from perception.tool_geometry import GripperGeometry
 
-#: Samples processed together (bounds memory: samples x approaches x rotations x neighbours).
-_CHUNK = 48
+#: Hand axes (sample, approach) processed together (bounds memory: axes x rotations x neighbours).
+_CHUNK = 64
 #: Largest neighbourhood kept per sample (the collision cloud is voxelized, so this is rarely reached).
 _MAX_NEIGHBOURS = 2048
 #: Voxel [m] of the cloud the whole-hand (housing and approach sweep) test runs on.
@@ -155,6 +159,9 @@ def propose_grasps(
     geom: GripperGeometry,
     rng: np.random.Generator,
     viewpoint: np.ndarray | None = None,
+    dense_points: np.ndarray | None = None,
+    dense_labels: np.ndarray | None = None,
+    normals_cfg: tuple[int, float] = (16, 0.015),
 ) -> GraspProposals:
     """Grasp proposals on the instances of a world cloud.
 
@@ -167,6 +174,10 @@ def propose_grasps(
         geom: the gripper (perception.tool_geometry.gripper_geometry()).
         rng: for sampling the contact points.
         viewpoint: camera centre in world (3,); None: views straight down.
+        dense_points, dense_labels: a finer labelled picture of the objects (segmentation's image
+            voxels) for the contact and collision tests; default: the cloud's points off the table.
+            The table itself is the plane (fingertips and palm corners stay ``table_clearance`` above).
+        normals_cfg: (k neighbours, max radius [m]) of the PCA normals of the dense points.
     """
     pts = np.asarray(points, dtype=float)
     nrm = np.asarray(normals, dtype=float)
@@ -175,16 +186,25 @@ def propose_grasps(
     samples = allocate_samples(labels, cfg.samples, cfg.min_samples_per_instance, rng)
     if len(samples) == 0:
         return GraspProposals.empty()
-    coll_pts, coll_lab, coll_nrm = voxel_downsample(pts, cfg.collision_voxel, labels, nrm)
-    coll_nrm = normalize(coll_nrm)
+    if dense_points is not None:
+        coll_pts, coll_lab, _ = voxel_downsample(dense_points, cfg.collision_voxel, dense_labels)
+        coll_nrm = estimate_normals(coll_pts, normals_cfg[0], normals_cfg[1], viewpoint, coll_lab).normals
+    else:
+        off_table = labels != TABLE
+        coll_pts, coll_lab, coll_nrm = voxel_downsample(pts[off_table], cfg.collision_voxel, labels[off_table], nrm[off_table])
+        coll_nrm = normalize(coll_nrm)
+    if len(coll_pts) == 0:
+        return GraspProposals.empty()
     view = normalize(coll_pts - viewpoint) if viewpoint is not None else np.broadcast_to(DOWN, coll_pts.shape)
     side_seen = np.abs(np.sum(coll_nrm * view, axis=1)) < np.cos(np.radians(cfg.side_view_angle_deg))
     tree = cKDTree(coll_pts)
     spacing = cloud_spacing(tree, pts[samples])
     W = geom.max_opening
     depth_cap = geom.closing_depth
-    y_reach = W / 2 + cfg.width_margin + spacing / 2 + geom.pad_thickness
-    r_nb = float(np.sqrt(y_reach**2 + geom.pad_half_width**2 + depth_cap**2))
+    # Neighbourhoods reach the outer face of a finger of the widest hand the search can build.
+    margin = cfg.width_margin + spacing / 2
+    y_finger = W / 2 + 2 * margin + geom.pad_thickness
+    r_nb = float(np.sqrt(y_finger**2 + geom.pad_half_width**2 + depth_cap**2))
 
     p_s, n_s, l_s = pts[samples], nrm[samples], labels[samples]
     # Approaches (S, 2, 3): along the inward normal, and straight down; each kept if not tilted too far.
@@ -193,21 +213,27 @@ def propose_grasps(
     duplicate = a_ok[:, 0] & (np.sum(appr[:, 0] * appr[:, 1], axis=1) >= np.cos(np.radians(10.0)))
     a_ok[:, 1] &= cfg.top_down & ~duplicate
 
-    counts = tree.query_ball_point(p_s, r_nb, return_length=True, workers=-1)
-    K = int(min(max(int(np.max(counts)), 1), _MAX_NEIGHBOURS))
+    # Hand axes = the valid (sample, approach) pairs, grouped by neighbourhood size so each chunk pads
+    # its neighbour lists (nearest first) only to its own largest.
+    col_s, col_a = np.nonzero(a_ok)
+    counts = np.asarray(tree.query_ball_point(p_s, r_nb, return_length=True, workers=-1))
+    K = int(min(max(int(counts.max()), 1), _MAX_NEIGHBOURS))
     dist, idx = tree.query(p_s, k=K, distance_upper_bound=r_nb, workers=-1)
     if K == 1:
         dist, idx = dist[:, None], idx[:, None]
     nb_valid = np.isfinite(dist)
     idx = np.where(nb_valid, idx, 0)
+    order = np.argsort(counts[col_s], kind="stable")
+    col_s, col_a = col_s[order], col_a[order]
 
     search = _HandSearch(cfg, geom, n_up, table_offset, spacing)
     found = []
-    for a0 in range(0, len(samples), _CHUNK):
-        sl = slice(a0, a0 + _CHUNK)
-        ix = idx[sl]
-        res = search.run(p_s[sl], appr[sl], a_ok[sl], l_s[sl], coll_pts[ix], coll_lab[ix], coll_nrm[ix], view[ix],
-                         side_seen[ix], nb_valid[sl])
+    for a0 in range(0, len(col_s), _CHUNK):
+        cs, ca = col_s[a0:a0 + _CHUNK], col_a[a0:a0 + _CHUNK]
+        kc = max(int(min(counts[cs].max(), K)), 1)
+        ix = idx[cs, :kc]
+        res = search.run(p_s[cs], appr[cs, ca], l_s[cs], coll_pts[ix], coll_lab[ix], coll_nrm[ix], view[ix],
+                         side_seen[ix], nb_valid[cs, :kc])
         if res is not None:
             found.append(res)
     if not found:
@@ -240,8 +266,9 @@ class _HandSearch:
         # Observed extremes lie up to about half a point spacing inside the true surface.
         self.margin = cfg.width_margin + spacing / 2
         self.min_clear = cfg.min_clearance + spacing / 2
-        # Object extents are measured out to where a finger could reach (beyond W / 2: too wide).
-        self.y_reach = geom.max_opening / 2 + self.margin + geom.pad_thickness
+        # Object extents are measured out to W / 2 + margin: an object reaching that far may be wider
+        # than what is measured, and then the finger test on the wider neighbourhood rejects the hand.
+        self.y_reach = geom.max_opening / 2 + self.margin
         theta = np.arange(cfg.rotations) * np.pi / cfg.rotations
         self.cth, self.sth = np.cos(theta), np.sin(theta)
         self.depths = np.minimum(np.asarray(cfg.depths, dtype=float), geom.closing_depth)
@@ -251,42 +278,44 @@ class _HandSearch:
         edges = np.linspace(-geom.pad_half_width, geom.pad_half_width, n_bins + 1)
         self.bin_x = 0.5 * (edges[:-1] + edges[1:])
 
-    def run(self, p, appr, a_ok, lab_s, nb_pts, nb_lab, nb_nrm, nb_view, nb_side, nb_valid):
+    def run(self, p, appr, lab_s, nb_pts, nb_lab, nb_nrm, nb_view, nb_side, nb_valid):
+        """Candidates for C hand axes: sample points p (C, 3), approaches (C, 3), labels (C,), and
+        their neighbours (C, K, ...). Returns (T, opening, contact width, score, instance, contacts)."""
         cfg, g = self.cfg, self.geom
         cth, sth = self.cth, self.sth
         W, hw, t_pad, L = g.max_opening, g.pad_half_width, g.pad_thickness, g.closing_depth
-        e1, e2 = orthonormal_basis(appr)  # (S, A, 3)
-        V = nb_pts - p[:, None, :]  # (S, K, 3)
-        u = np.einsum("skd,sad->sak", V, e1)[:, :, None, :]
-        v = np.einsum("skd,sad->sak", V, e2)[:, :, None, :]
-        w = np.einsum("skd,sad->sak", V, appr)[:, :, None, :]  # depth along the approach from the sample
-        c4, s4 = cth[None, None, :, None], sth[None, None, :, None]
-        x = u * c4 + v * s4  # (S, A, R, K)
-        y = -u * s4 + v * c4
-        valid = nb_valid[:, None, None, :]
-        same = (nb_lab == lab_s[:, None])[:, None, None, :]
-        in_x = np.abs(x) <= hw
-        # Hand axes per (sample, approach, rotation).
-        xa = e1[:, :, None, :] * cth[None, None, :, None] + e2[:, :, None, :] * sth[None, None, :, None]
-        ya = -e1[:, :, None, :] * sth[None, None, :, None] + e2[:, :, None, :] * cth[None, None, :, None]
-        za = np.broadcast_to(appr[:, :, None, :], xa.shape)
+        e1, e2 = orthonormal_basis(appr)  # (C, 3)
+        V = nb_pts - p[:, None, :]  # (C, K, 3)
+        u = np.einsum("ckd,cd->ck", V, e1)[:, None, :]
+        v = np.einsum("ckd,cd->ck", V, e2)[:, None, :]
+        w = np.einsum("ckd,cd->ck", V, appr)[:, None, :]  # depth along the approach from the sample
+        c3, s3 = cth[None, :, None], sth[None, :, None]
+        x = u * c3 + v * s3  # (C, R, K)
+        y = -u * s3 + v * c3
+        valid = nb_valid[:, None, :] & (np.abs(x) <= hw)
+        same = (nb_lab == lab_s[:, None])[:, None, :]
+        other = ((nb_lab >= 0) & (nb_lab != lab_s[:, None]))[:, None, :]  # another instance (noise is not)
+        # Hand axes per (axis, rotation).
+        xa = e1[:, None, :] * cth[None, :, None] + e2[:, None, :] * sth[None, :, None]  # (C, R, 3)
+        ya = -e1[:, None, :] * sth[None, :, None] + e2[:, None, :] * cth[None, :, None]
+        za = np.broadcast_to(appr[:, None, :], xa.shape)
         # The deepest fingertip depth the table allows (tip corners at full opening) is one more depth.
         h_p = p @ self.n_up - self.table_offset
         down = -(za @ self.n_up)
         drop = hw * np.abs(xa @ self.n_up) + (W / 2 + t_pad) * np.abs(ya @ self.n_up)
         with np.errstate(divide="ignore", invalid="ignore"):
-            d_table = np.where(down > 1e-3, (h_p[:, None, None] - cfg.table_clearance - drop) / down, np.inf)
+            d_table = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance - drop) / down, np.inf)
         d_table = np.minimum(d_table, L)
         depth_sets = [np.full(d_table.shape, d) for d in self.depths]
         depth_sets.append(np.where((d_table > 0) & (d_table < self.depths.max()), d_table, np.nan))
 
         out = []
         for d in depth_sets:
-            usable = a_ok[:, :, None] & np.isfinite(d) & (d <= d_table + 1e-9)
+            usable = np.isfinite(d) & (d <= d_table + 1e-9)
             if not usable.any():
                 continue
             dd = d[..., None]
-            band = valid & (w >= dd - L) & (w <= dd) & in_x
+            band = valid & (w >= dd - L) & (w <= dd)
             obj = band & same & (np.abs(y) <= self.y_reach)
             cnt = obj.sum(-1)
             good = usable & (cnt >= cfg.min_points)
@@ -301,30 +330,35 @@ class _HandSearch:
                 c = np.where(good, 0.5 * (ymin + ymax), 0.0)
             yc = np.abs(y - c[..., None])
             ho = opening[..., None] / 2
-            good &= ~(band & ~same & (yc < ho)).any(-1)  # nothing else between the pads
+            good &= ~(band & other & (yc < ho)).any(-1)  # no other instance between the pads
             good &= ~(band & (yc >= ho) & (yc <= ho + t_pad)).any(-1)  # nothing in the fingers
             if not good.any():
                 continue
-            si, ai, ri = np.nonzero(good)
-            q = self._quality(x[si, ai, ri], y[si, ai, ri], w[si, ai, 0], obj[si, ai, ri], ymin[si, ai, ri],
-                              ymax[si, ai, ri], xa[si, ai, ri], ya[si, ai, ri], nb_nrm[si], nb_view[si], nb_side[si])
+            ci, ri = np.nonzero(good)
+            # A contact is on a rim (the visible surface ends there) unless the object goes on beyond it
+            # in the pad's slab at another depth (then the band just cuts a surface that recedes).
+            slab = valid[ci, ri] & same[ci, 0]
+            yy = y[ci, ri]
+            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band)).any(-1)
+            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band)).any(-1)
+            q = self._quality(x[ci, ri], yy, w[ci, 0], obj[ci, ri], ymin[ci, ri], ymax[ci, ri], xa[ci, ri], ya[ci, ri],
+                              nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri])
             score, x_lo, x_hi, w_lo, w_hi = q
             keep = score > 0
-            si, ai, ri = si[keep], ai[keep], ri[keep]
-            X, Y, Z = xa[si, ai, ri], ya[si, ai, ri], za[si, ai, ri]
-            csel = c[si, ai, ri]
-            tcp = p[si] + Z * (d[si, ai, ri] - g.tip_z)[:, None] + Y * csel[:, None]
+            ci, ri = ci[keep], ri[keep]
+            X, Y, Z = xa[ci, ri], ya[ci, ri], za[ci, ri]
+            tcp = p[ci] + Z * (d[ci, ri] - g.tip_z)[:, None] + Y * c[ci, ri, None]
             T = frames_from_axes(X, Y, Z, tcp)
             con = np.stack([
-                p[si] + X * x_lo[keep, None] + Y * ymin[si, ai, ri, None] + Z * w_lo[keep, None],
-                p[si] + X * x_hi[keep, None] + Y * ymax[si, ai, ri, None] + Z * w_hi[keep, None],
+                p[ci] + X * x_lo[keep, None] + Y * ymin[ci, ri, None] + Z * w_lo[keep, None],
+                p[ci] + X * x_hi[keep, None] + Y * ymax[ci, ri, None] + Z * w_hi[keep, None],
             ], axis=1)
-            out.append((T, opening[si, ai, ri], cw[si, ai, ri], score[keep], lab_s[si], con))
+            out.append((T, opening[ci, ri], cw[ci, ri], score[keep], lab_s[ci], con))
         if not out:
             return None
         return tuple(np.concatenate(c) for c in zip(*out))
 
-    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side):
+    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side, rim_lo, rim_hi, depth):
         """Friction-angle quality times pad support for n candidates (arrays (n, K) / (n, 3) / (n, K, 3))."""
         cfg, hw = self.cfg, self.geom.pad_half_width
         nbins = len(self.bin_x)
@@ -340,8 +374,8 @@ class _HandSearch:
         slope_hi = _envelope_slope(self.bin_x, env_hi, occ)
         patch_lo = obj & (y <= ymin[:, None] + cfg.contact_band)
         patch_hi = obj & (y >= ymax[:, None] - cfg.contact_band)
-        m_lo = self._contact_normal(patch_lo, slope_lo, -Y, X, Y, nrm, view, side)
-        m_hi = self._contact_normal(patch_hi, slope_hi, Y, X, Y, nrm, view, side)
+        m_lo = self._contact_normal(patch_lo, slope_lo, -Y, X, Y, nrm, view, side, rim_lo)
+        m_hi = self._contact_normal(patch_hi, slope_hi, Y, X, Y, nrm, view, side, rim_hi)
         x_lo, x_hi = _patch_mean(x, patch_lo), _patch_mean(x, patch_hi)
         # The squeezing line runs along y through both patches where their spans across the pad
         # overlap; otherwise it joins their nearest ends.
@@ -354,13 +388,18 @@ class _HandSearch:
         quality = np.where(cos_min > 0, 1.0 - tan_max / cfg.friction, 0.0)
         xs_min = np.where(obj, x, np.inf).min(-1)
         xs_max = np.where(obj, x, -np.inf).max(-1)
-        support = np.clip((xs_max - xs_min + self.spacing) / (2 * hw), 0.0, 1.0)
+        across = np.clip((xs_max - xs_min + self.spacing) / (2 * hw), 0.0, 1.0)
+        top = np.where(obj, w, np.inf).min(-1)  # the object's top in the closing region, along the approach
+        along = np.clip((depth - top) / (self.geom.closing_depth / 2), 0.0, 1.0)
+        support = across * along
         score = np.where(quality > 0, quality * support, 0.0)
         return score, x_lo, x_hi, _patch_mean(w, patch_lo), _patch_mean(w, patch_hi)
 
     @staticmethod
-    def _contact_normal(patch, slope, outward, X, Y, nrm, view, side):
-        """Outward contact normals (n, 3): observed side normals, and the hidden side under a rim."""
+    def _contact_normal(patch, slope, outward, X, Y, nrm, view, side, rim):
+        """Outward contact normals (n, 3): observed side normals, and the hidden side under a rim
+        (where ``rim`` (n,) is False, every patch point counts with its observed normal)."""
+        side = side | ~rim[:, None]
         seen = (patch & side).astype(float)
         facing = (patch & ~side).astype(float)
         observed = np.einsum("nk,nkd->nd", seen, nrm)

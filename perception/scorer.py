@@ -36,7 +36,7 @@ from perception.grasp_proposals import GraspProposals, propose_grasps
 from perception.normals import estimate_normals
 from perception.observation import Observation
 from perception.push_proposals import PushProposal, propose_pushes, push_tool
-from perception.segmentation import Instance, Segmentation, euclidean_segmentation, oracle_segmentation
+from perception.segmentation import TABLE, Instance, Segmentation, euclidean_segmentation, oracle_segmentation
 from perception.suction_proposals import SuctionProposals, propose_suctions
 from perception.tool_geometry import gripper_geometry, suction_geometry
 from robot.transforms import T_to_pose, pose_to_T
@@ -209,16 +209,21 @@ class AnalyticScorer(Scorer):
         tree = cKDTree(pts)
         if obs.normals is not None:
             normals = np.asarray(obs.normals, dtype=float)
-        else:
+        else:  # off the table by PCA; on it, the table plane's normal
             n = self.pcfg.normals
-            normals = estimate_normals(pts, n.k_neighbors, n.max_radius, obs.viewpoint, seg.labels, tree).normals
+            normals = np.tile(seg.table_normal, (len(pts), 1))
+            off = np.flatnonzero(seg.labels != TABLE)
+            if len(off):
+                normals[off] = estimate_normals(pts[off], n.k_neighbors, n.max_radius, obs.viewpoint, seg.labels[off]).normals
         times["normals"] = _ms(t)
         kinds = set(self.tools.values())
         t = time.perf_counter()
         grasps = GraspProposals.empty()
         if "gripper" in kinds:
+            n = self.pcfg.normals
             grasps = propose_grasps(pts, normals, seg.labels, seg.table_normal, seg.table_offset, self.pcfg.grasp,
-                                    self.gripper, rng, obs.viewpoint)
+                                    self.gripper, rng, obs.viewpoint, seg.dense_points, seg.dense_labels,
+                                    (n.k_neighbors, n.max_radius))
         times["grasp"] = _ms(t)
         t = time.perf_counter()
         suctions, point_suction = SuctionProposals.empty(), np.zeros(len(pts))

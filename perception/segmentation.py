@@ -41,13 +41,20 @@ class Instance:
 @dataclass(frozen=True)
 class Segmentation:
     """Instances plus the per-point labels (N,) (instance id, :data:`TABLE` or :data:`NOISE`) and the
-    table plane ``n . x = c`` (``n`` (3,) up, ``c`` [m])."""
+    table plane ``n . x = c`` (``n`` (3,) up, ``c`` [m]).
+
+    When the clusters were found on an organized XYZ image, ``dense_points`` (M, 3) are its object
+    voxels and ``dense_labels`` (M,) their instance ids (NOISE for clusters without cloud points):
+    a finer picture of the objects than the cloud for contact and collision tests.
+    """
 
     instances: tuple[Instance, ...]
     labels: np.ndarray
     table_normal: np.ndarray
     table_offset: float
     method: str
+    dense_points: np.ndarray | None = None
+    dense_labels: np.ndarray | None = None
 
     def instance(self, instance_id: int) -> Instance:
         for inst in self.instances:
@@ -130,13 +137,22 @@ def euclidean_segmentation(
             comp, _ = _cluster(vox, image_cluster_tolerance)
             d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel), workers=-1)
             found = np.isfinite(d)
-            point_comp = np.where(found, comp[np.minimum(nearest, len(vox) - 1)], -1)
-            # Sizes in cloud points; cloud points far from every image voxel fall back to their own cluster.
+            n_img = int(comp.max()) + 1
+            # Cloud points far from every image voxel fall back to clusters of their own.
             own, _ = _cluster(pts[obj], cluster_tolerance)
-            point_comp = np.where(found, point_comp, comp.max() + 1 + own)
-            _, point_comp = np.unique(point_comp, return_inverse=True)
-            labels[obj] = _rank_by_size(point_comp, np.bincount(point_comp), min_cluster_points)[point_comp]
-            return Segmentation(_instances(pts, labels), labels, n, c, "euclidean")
+            point_comp = np.where(found, comp[np.minimum(nearest, len(vox) - 1)], n_img + own)
+            n_all = max(int(point_comp.max()) + 1, n_img)
+            rank = _rank_by_size(point_comp, np.bincount(point_comp, minlength=n_all), min_cluster_points)
+            labels[obj] = rank[point_comp]
+            dense_labels = rank[comp]
+            # Image fragments without cloud points (e.g. steep side faces, a few pixels tall) join the
+            # nearest instance within the cloud's clustering distance.
+            lone, named = np.flatnonzero(dense_labels < 0), np.flatnonzero(dense_labels >= 0)
+            if len(lone) and len(named):
+                d, k = cKDTree(vox[named]).query(vox[lone], k=1, distance_upper_bound=cluster_tolerance, workers=-1)
+                near = np.isfinite(d)
+                dense_labels[lone[near]] = dense_labels[named[k[near]]]
+            return Segmentation(_instances(pts, labels), labels, n, c, "euclidean", vox, dense_labels)
     comp, sizes = _cluster(pts[obj], cluster_tolerance)
     labels[obj] = _rank_by_size(comp, sizes, min_cluster_points)[comp]
     return Segmentation(_instances(pts, labels), labels, n, c, "euclidean")
