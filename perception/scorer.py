@@ -230,7 +230,8 @@ class AnalyticScorer(Scorer):
         if "suction" in kinds:
             scfg = dataclasses.replace(self.pcfg.suction, method=self.suction_method)
             suctions, point_suction = propose_suctions(pts, normals, seg.labels, scfg, self.suction, rng,
-                                                       obs.xyz_image, obs.K, obs.T_world_camera, tree)
+                                                       obs.xyz_image, obs.K, obs.T_world_camera, tree,
+                                                       seg.dense_points, seg.dense_labels)
         times["suction"] = _ms(t)
         t = time.perf_counter()
         pushes: tuple[PushProposal, ...] = ()

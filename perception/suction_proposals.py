@@ -13,8 +13,8 @@ inward normal. Ring completeness (SuctionNet-1Billion): a ring point whose ray m
 the same object within ``ring_max_depth`` of the ring plane is a gap (the rim hangs over an edge, a
 hole or a neighbour) and the seal score is 0; with ``interior_ring`` a ring at ``r / 2`` must also
 meet the surface (a hole under the cup leaks). The projection reads the organized XYZ image when
-there is one (camera resolution); on a bare cloud it takes the first point along each ray within
-``ring_search_radius`` (at least 1.2 point spacings) of it.
+there is one (camera resolution); on a bare cloud it takes the mean depth of the points within
+``ring_search_radius`` (at least twice the mean point spacing) of each ray.
 
 Normal-STD baseline: ``exp(-normal_std_b * s)`` with ``s`` the RMS angle [rad] between the normals
 within the cup radius and their mean (no ring, no gaps).
@@ -102,7 +102,7 @@ def project_ring_cloud(
             of the ring plane along the ray [m].
 
     Returns ``(contacts (m, n, 3), hit (m, n) bool)``; a contact is the ring point moved along the
-    approach to the first surface point of its ray (undefined where ``hit`` is False).
+    approach by the mean depth of the surface points around its ray (undefined where ``hit`` is False).
     """
     m = len(centres)
     e1, e2 = orthonormal_basis(approach)
@@ -122,9 +122,10 @@ def project_ring_cloud(
     ok &= (perp2 <= search_radius**2) & (np.abs(t) <= max_depth)
     if labels is not None and centre_labels is not None:
         ok &= labels[idx] == np.repeat(centre_labels, n_samples)[:, None]
-    t_first = np.where(ok, t, np.inf).min(axis=1)
-    hit = np.isfinite(t_first)
-    contacts = q + np.where(hit, t_first, 0.0)[:, None] * a
+    n_hit = ok.sum(axis=1)
+    hit = n_hit > 0
+    t_mean = np.where(ok, t, 0.0).sum(axis=1) / np.maximum(n_hit, 1)
+    contacts = q + t_mean[:, None] * a
     return contacts.reshape(m, n_samples, 3), hit.reshape(m, n_samples)
 
 
@@ -145,7 +146,8 @@ def project_ring_image(
 
     Each ring point is looked up at its pixel; the surface point found there is moved along the
     approach and looked up again (``iterations`` times), so the contact lies on the ray along ``M1``
-    rather than on the camera ray. ``label_of(points (q, 3)) -> (q,)`` labels surface points (e.g. by
+    rather than on the camera ray; a point found farther than a pixel's footprint from that ray is a
+    miss. ``label_of(points (q, 3)) -> (q,)`` labels surface points (e.g. by
     their nearest cloud point); a ring point hits when its pixel is valid, its label is the centre's
     and it lies within ``max_depth`` of the ring plane. Returns ``(contacts (m, n, 3), hit (m, n))``.
     """
@@ -171,6 +173,12 @@ def project_ring_image(
         ok &= np.all(np.isfinite(X), axis=1)
         X = np.where(ok[:, None], X, q)
         t = np.where(ok, np.einsum("qd,qd->q", X - q, a), 0.0)
+    # The surface point must lie on the ray along the approach, within a pixel's footprint of it (a
+    # camera ray past an edge can land on the object while the approach ray misses it).
+    depth = np.maximum((X - c) @ R[:, 2], 1e-6)
+    footprint = depth / K[0, 0]
+    off = X - q - t[:, None] * a
+    ok &= np.einsum("qd,qd->q", off, off) <= footprint**2
     ok &= np.abs(t) <= max_depth
     if centre_labels is not None:
         ok &= label_of(X) == np.repeat(centre_labels, n_samples)
@@ -290,6 +298,8 @@ def propose_suctions(
     K: np.ndarray | None = None,
     T_world_camera: np.ndarray | None = None,
     tree: cKDTree | None = None,
+    dense_points: np.ndarray | None = None,
+    dense_labels: np.ndarray | None = None,
 ) -> tuple[SuctionProposals, np.ndarray]:
     """Suction proposals on the instances of a world cloud.
 
@@ -302,7 +312,8 @@ def propose_suctions(
         xyz_image, K, T_world_camera: the organized XYZ image (H, W, 3) world [m], NaN where invalid,
             and its camera. When given, rings are projected at camera resolution (a 16,384-point cloud
             over the table is ~6 mm apart, too sparse to see a gap under a 10 mm cup); otherwise onto
-            the cloud, with the search radius raised to 1.2 point spacings.
+            the cloud, with the search radius raised to twice the mean point spacing.
+        dense_points, dense_labels: the segmentation's labelled image voxels, to label image points.
 
     Returns ``(proposals, point_score)``: the collision-free candidates above ``threshold`` after NMS,
     and the score of every cloud point (N,) (0 for colliding candidates, table and noise; NaN for
@@ -320,8 +331,8 @@ def propose_suctions(
     tree = tree or cKDTree(pts)
     approach = -nrm[cand]
     if cfg.method == "seal":
-        score = seal_scores(ring_projector(pts, labels, tree, cfg, xyz_image, K, T_world_camera), pts[cand], approach,
-                            labels[cand], geom.cup_radius, cfg).score
+        proj = ring_projector(pts, labels, tree, cfg, xyz_image, K, T_world_camera, dense_points, dense_labels)
+        score = seal_scores(proj, pts[cand], approach, labels[cand], geom.cup_radius, cfg).score
     else:
         score = normal_std_scores(tree, nrm, labels, pts[cand], labels[cand], geom.cup_radius, cfg.normal_std_b)
     e1, e2 = orthonormal_basis(approach)
@@ -338,19 +349,29 @@ def propose_suctions(
     return SuctionProposals(T[order], score[order], labels[cand][order], cand[order]), point_score
 
 
-def ring_projector(points, labels, tree: cKDTree, cfg: SuctionProposalConfig, xyz_image=None, K=None, T_world_camera=None):
-    """The ring projection :func:`seal_scores` uses: onto the XYZ image when given, else onto the cloud."""
+def ring_projector(points, labels, tree: cKDTree, cfg: SuctionProposalConfig, xyz_image=None, K=None, T_world_camera=None,
+                   dense_points=None, dense_labels=None):
+    """The ring projection :func:`seal_scores` uses: onto the XYZ image when given, else onto the cloud.
+
+    Image points take the label of the nearest labelled point: of ``dense_points`` (the segmentation's
+    image voxels) when given, else of the cloud within three mean point spacings.
+    """
     d_nn, _ = tree.query(points[:: max(1, len(points) // 2000)], k=2, workers=-1)
-    spacing = float(np.median(d_nn[:, 1])) if tree.n > 1 else 0.0
+    spacing = float(np.mean(d_nn[:, 1])) if tree.n > 1 else 0.0
     if xyz_image is not None and K is not None and T_world_camera is not None:
         img = np.asarray(xyz_image, dtype=float)
         K, T = np.asarray(K, dtype=float), np.asarray(T_world_camera, dtype=float)
-        reach = max(2.0 * spacing, cfg.ring_search_radius)
+        if dense_points is not None and len(dense_points):
+            ltree, lab = cKDTree(dense_points), np.asarray(dense_labels)
+            d_dense, _ = ltree.query(dense_points[:: max(1, len(dense_points) // 2000)], k=2, workers=-1)
+            reach = max(3.0 * float(np.mean(d_dense[:, 1])), 1e-3)
+        else:
+            ltree, lab, reach = tree, labels, max(3.0 * spacing, cfg.ring_search_radius)
 
         def label_of(X):
-            d, i = tree.query(X, k=1, distance_upper_bound=reach, workers=-1)
-            return np.where(np.isfinite(d), labels[np.minimum(i, len(labels) - 1)], _NO_LABEL)
+            d, i = ltree.query(X, k=1, distance_upper_bound=reach, workers=-1)
+            return np.where(np.isfinite(d), lab[np.minimum(i, len(lab) - 1)], _NO_LABEL)
 
         return lambda c, a, cl, r, n: project_ring_image(img, K, T, label_of, c, a, cl, r, n, cfg.ring_max_depth)
-    rho = max(cfg.ring_search_radius, 1.2 * spacing)
+    rho = max(cfg.ring_search_radius, 2.0 * spacing)
     return lambda c, a, cl, r, n: project_ring_cloud(tree, points, labels, c, a, cl, r, n, rho, cfg.ring_max_depth)

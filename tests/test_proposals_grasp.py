@@ -1,0 +1,135 @@
+"""Grasp proposals: antipodal grasps on opposite faces with the right width, nothing wider than the
+stroke, pens across their axis, fingers clear of neighbours and of the table; NMS."""
+
+import numpy as np
+import pytest
+
+from perception.grasp_proposals import gripper_in_collision, propose_grasps
+from perception.nms import pose_nms
+from perception.normals import estimate_normals
+from perception.segmentation import euclidean_segmentation
+from perception.suction_proposals import propose_suctions
+from perception.tool_geometry import gripper_geometry, suction_geometry
+from proposal_scenes import box, overhead, pen, surface_observation
+
+GEOM = gripper_geometry()
+
+
+def grasps_for(cfg, obs, rng):
+    p = cfg.proposals
+    s = p.segmentation
+    seg = euclidean_segmentation(obs.points, s.table_distance, s.table_fit_window, s.cluster_tolerance, s.min_cluster_points,
+                                 obs.xyz_image, s.image_voxel, s.image_cluster_tolerance)
+    if obs.normals is not None:
+        normals = obs.normals
+    else:
+        normals = estimate_normals(obs.points, p.normals.k_neighbors, p.normals.max_radius, obs.viewpoint, seg.labels).normals
+    g = propose_grasps(obs.points, normals, seg.labels, seg.table_normal, seg.table_offset, p.grasp, GEOM, rng,
+                       obs.viewpoint, seg.dense_points, seg.dense_labels)
+    return g, seg, normals
+
+
+def tip_heights(g):
+    corners = np.stack([GEOM.tip_corners(o) for o in g.width])
+    return (np.einsum("nij,nkj->nki", g.T_world_tcp[:, :3, :3], corners) + g.T_world_tcp[:, None, :3, 3])[..., 2]
+
+
+@pytest.mark.parametrize("view", ["overhead", "surface"])
+def test_cube_gets_grasps_on_opposite_faces_with_its_width(cfg, rng, view):
+    size, centre, yaw = 0.03, np.array([0.40, 0.05]), np.radians(22.5)  # faces along sampled closing angles
+    mesh = box((size, size, size), xy=centre, yaw=yaw)
+    obs = overhead([mesh]) if view == "overhead" else surface_observation([mesh], spacing=0.003)
+    g, _, _ = grasps_for(cfg, obs, rng)
+    assert len(g) >= 1
+    faces = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])  # the face normals (+-)
+    aligned = np.max(np.abs(g.T_world_tcp[:, :2, 1] @ faces.T), axis=1) > np.cos(np.radians(3.0))
+    assert aligned.any()
+    best = np.flatnonzero(aligned)[0]
+    tol = 0.0035 if view == "overhead" else 0.0015  # the overhead cloud samples the faces ~3 mm apart
+    assert g.contact_width[best] == pytest.approx(size, abs=tol)
+    assert size < g.width[best] <= GEOM.max_opening + 1e-12
+    # The two contacts lie on opposite faces: half the size either side of the centre along the axis.
+    axis = g.T_world_tcp[best, :2, 1]
+    proj = (g.contacts[best, :, :2] - centre) @ axis
+    assert proj[0] == pytest.approx(-size / 2, abs=tol) and proj[1] == pytest.approx(size / 2, abs=tol)
+    # The grasp sits on the cube and closes horizontally, fingertips below its top and above the table.
+    assert np.linalg.norm(g.T_world_tcp[best, :2, 3] - centre) < size / 2
+    assert abs(g.T_world_tcp[best, 2, 1]) < 0.2
+    assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
+    assert np.all(tip_heights(g)[best] < size)
+
+
+@pytest.mark.parametrize("view", ["overhead", "surface"])
+def test_box_wider_than_the_stroke_gets_no_grasp(cfg, rng, view):
+    mesh = box((0.08, 0.06, 0.03), xy=(0.4, 0.0), yaw=0.2)
+    obs = overhead([mesh]) if view == "overhead" else surface_observation([mesh], spacing=0.003)
+    g, _, _ = grasps_for(cfg, obs, rng)
+    assert len(g) == 0
+
+
+def test_pen_gets_grasps_across_it_and_no_suction(cfg, rng):
+    yaw, radius = 0.7, 0.005
+    obs = overhead([pen(radius=radius, length=0.14, xy=(0.38, -0.1), yaw=yaw)])
+    g, seg, normals = grasps_for(cfg, obs, rng)
+    assert len(g) >= 1
+    axis = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    assert np.all(np.abs(g.T_world_tcp[:, :3, 1] @ axis) < np.sin(np.radians(25.0)))  # closing across the pen
+    assert np.all(np.abs(g.contact_width - 2 * radius) < 0.004)
+    assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
+    s, dense = propose_suctions(obs.points, normals, seg.labels, cfg.proposals.suction, suction_geometry(0.01), rng,
+                                obs.xyz_image, obs.K, obs.T_world_camera, None, seg.dense_points, seg.dense_labels)
+    assert len(s) == 0
+    assert np.nanmax(dense[seg.labels >= 0]) <= cfg.proposals.suction.threshold
+
+
+def test_fingers_do_not_enter_a_gap_too_narrow_for_them(cfg, rng):
+    """Two cubes 12 mm apart along x: a finger (10.9 mm + clearance) cannot go between them, so no grasp
+    closes along x; 45 mm apart, it can."""
+    def along_x(gap):
+        meshes = [box((0.03, 0.03, 0.03), xy=(0.40 - (0.015 + gap / 2), 0.0)), box((0.03, 0.03, 0.03), xy=(0.40 + (0.015 + gap / 2), 0.0))]
+        g, _, _ = grasps_for(cfg, surface_observation(meshes, spacing=0.003), rng)
+        return g, np.abs(g.T_world_tcp[:, 0, 1]) > 0.9
+
+    narrow, narrow_x = along_x(0.012)
+    wide, wide_x = along_x(0.045)
+    assert len(narrow) > 0 and not narrow_x.any()
+    assert wide_x.any()
+
+
+def test_gripper_collision_test_sees_fingers_housing_and_sweep():
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # top-down, closing along world -y
+    T[:3, 3] = [0.0, 0.0, 0.05]
+    from scipy.spatial import cKDTree
+
+    def hits(p):
+        pts = np.asarray([p], dtype=float)
+        return bool(gripper_in_collision(T[None], np.array([0.03]), cKDTree(pts), pts, GEOM, 0.05)[0])
+
+    tip_z = 0.05 - GEOM.tip_z  # world z of the fingertips (TCP z points down)
+    assert not hits([0.0, 0.0, tip_z + 0.01])  # between the pads: the object
+    assert hits([0.0, 0.015 + 0.005, tip_z + 0.005])  # inside a finger
+    assert not hits([0.0, 0.015 + GEOM.pad_thickness + 0.003, tip_z + 0.005])  # just outside it
+    assert hits([0.0, 0.0, 0.05 - GEOM.palm_z + 0.02])  # in the housing
+    assert hits([0.03, 0.0, 0.05 - GEOM.palm_z + GEOM.housing_height + 0.03])  # in the approach sweep above it
+    assert not hits([0.0, 0.0, tip_z - 0.005])  # below the fingertips
+
+
+def test_nms_removes_near_duplicates_and_keeps_distinct_grasps():
+    def pose(x, yaw):
+        c, s = np.cos(yaw), np.sin(yaw)
+        T = np.eye(4)
+        T[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([1.0, -1.0, -1.0])
+        T[:3, 3] = [x, 0.0, 0.02]
+        return T
+
+    T = np.stack([pose(0.0, 0.0), pose(0.01, np.radians(10)), pose(0.005, np.radians(-15)),  # near the first
+                  pose(0.0, np.radians(60)),  # same place, turned 60 deg: distinct
+                  pose(0.0, np.pi + np.radians(5)),  # a half turn: the same grasp with the fingers swapped
+                  pose(0.08, 0.0)])  # 8 cm away: distinct
+    scores = np.array([0.9, 0.8, 0.95, 0.7, 0.6, 0.5])
+    keep = pose_nms(T, scores, 0.03, np.radians(30.0), symmetric_z=True)
+    assert keep.tolist() == [2, 3, 5]
+    keep_asym = pose_nms(T, scores, 0.03, np.radians(30.0), symmetric_z=False)
+    assert keep_asym.tolist() == [2, 3, 4, 5]
+    assert pose_nms(T, scores, 0.0, np.radians(30.0)).tolist() == list(np.argsort(-scores))
