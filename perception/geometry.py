@@ -52,7 +52,12 @@ def voxel_downsample(
     keys = np.floor(pts / voxel).astype(np.int64)
     if labels is not None:
         keys = np.column_stack([keys, np.asarray(labels, dtype=np.int64)])
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    keys -= keys.min(axis=0)
+    dims = keys.max(axis=0) + 1
+    if np.prod(dims.astype(float)) < 2.0**62:  # one integer per voxel: a fast 1-D unique
+        _, inverse, counts = np.unique(np.ravel_multi_index(keys.T, dims), return_inverse=True, return_counts=True)
+    else:
+        _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
     inverse = inverse.ravel()
     out = np.zeros((len(counts), 3))
     np.add.at(out, inverse, pts)

@@ -151,7 +151,7 @@ def propose_pushes(
     pts = np.asarray(points, dtype=float)
     labels = np.asarray(labels)
     centre = np.asarray(cfg.center if cfg.center is not None else ((table_x[0] + table_x[1]) / 2, (table_y[0] + table_y[1]) / 2))
-    obstacle = (labels != -1) & (heights > 0.0)  # every object point, noise included (TABLE = -1)
+    obstacle = (labels >= 0) & (heights > 0.0)  # points of instances (noise fragments are not obstacles)
     out: list[PushProposal] = []
     by_id = {inst.id: inst for inst in instances}
     for inst_id, options in pick_options.items():

@@ -104,6 +104,16 @@ def _rank_by_size(comp: np.ndarray, sizes: np.ndarray, min_points: int) -> np.nd
     return rank
 
 
+def _map_labels(values: np.ndarray, keys: np.ndarray, mapped: np.ndarray) -> np.ndarray:
+    """``mapped[keys == v]`` for each value (NOISE where a value is negative or not a key)."""
+    out = np.full(len(values), NOISE, dtype=np.int64)
+    pos = np.searchsorted(keys, values)
+    ok = (values >= 0) & (pos < len(keys))
+    ok[ok] &= keys[pos[ok]] == values[ok]
+    out[ok] = mapped[pos[ok]]
+    return out
+
+
 def euclidean_segmentation(
     points: np.ndarray,
     table_distance: float,
@@ -137,21 +147,31 @@ def euclidean_segmentation(
             comp, _ = _cluster(vox, image_cluster_tolerance)
             d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel), workers=-1)
             found = np.isfinite(d)
+            nearest = np.minimum(nearest, len(vox) - 1)
             n_img = int(comp.max()) + 1
             # Cloud points far from every image voxel fall back to clusters of their own.
             own, _ = _cluster(pts[obj], cluster_tolerance)
-            point_comp = np.where(found, comp[np.minimum(nearest, len(vox) - 1)], n_img + own)
-            n_all = max(int(point_comp.max()) + 1, n_img)
-            rank = _rank_by_size(point_comp, np.bincount(point_comp, minlength=n_all), min_cluster_points)
-            labels[obj] = rank[point_comp]
-            dense_labels = rank[comp]
-            # Image fragments without cloud points (e.g. steep side faces, a few pixels tall) join the
-            # nearest instance within the cloud's clustering distance.
-            lone, named = np.flatnonzero(dense_labels < 0), np.flatnonzero(dense_labels >= 0)
+            point_comp = np.where(found, comp[nearest], n_img + own)
+            is_inst = np.bincount(point_comp, minlength=n_img) >= min_cluster_points
+            vox_lab = np.where(is_inst[comp], comp, -1)
+            # Image fragments of too few cloud points (a steep side face a few pixels tall) join the
+            # nearest instance within the cloud's clustering distance; the cloud points follow them.
+            lone, named = np.flatnonzero(vox_lab < 0), np.flatnonzero(vox_lab >= 0)
             if len(lone) and len(named):
-                d, k = cKDTree(vox[named]).query(vox[lone], k=1, distance_upper_bound=cluster_tolerance, workers=-1)
-                near = np.isfinite(d)
-                dense_labels[lone[near]] = dense_labels[named[k[near]]]
+                dl, kl = cKDTree(vox[named]).query(vox[lone], k=1, distance_upper_bound=cluster_tolerance, workers=-1)
+                near = np.isfinite(dl)
+                vox_lab[lone[near]] = vox_lab[named[kl[near]]]
+            point_lab = np.where(found, vox_lab[nearest], np.where(is_inst[point_comp], point_comp, -1))
+            inst = point_lab >= 0
+            comps, inverse, sizes = np.unique(point_lab[inst], return_inverse=True, return_counts=True)
+            first = np.full(len(comps), len(inverse))
+            np.minimum.at(first, inverse, np.arange(len(inverse)))
+            rank = np.empty(len(comps), dtype=np.int64)
+            rank[np.lexsort((first, -sizes))] = np.arange(len(comps))  # ids by decreasing size
+            obj_labels = np.full(len(obj), NOISE, dtype=np.int64)
+            obj_labels[inst] = rank[inverse]
+            labels[obj] = obj_labels
+            dense_labels = _map_labels(vox_lab, comps, rank)
             return Segmentation(_instances(pts, labels), labels, n, c, "euclidean", vox, dense_labels)
     comp, sizes = _cluster(pts[obj], cluster_tolerance)
     labels[obj] = _rank_by_size(comp, sizes, min_cluster_points)[comp]

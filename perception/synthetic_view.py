@@ -25,7 +25,7 @@ def overhead_observation(
     n_points: int = 16384,
     rng: np.random.Generator | None = None,
     noise: float = 0.0,
-    image_scale: float = 0.5,
+    image_scale: float = 1.0,
 ) -> Observation:
     """An :class:`Observation` of ``meshes`` (trimesh, world frame) on the table ``z = 0``.
 

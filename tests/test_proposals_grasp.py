@@ -42,14 +42,15 @@ def test_cube_gets_grasps_on_opposite_faces_with_its_width(cfg, rng, view):
     g, _, _ = grasps_for(cfg, obs, rng)
     assert len(g) >= 1
     faces = np.array([[np.cos(yaw), np.sin(yaw)], [-np.sin(yaw), np.cos(yaw)]])  # the face normals (+-)
-    aligned = np.max(np.abs(g.T_world_tcp[:, :2, 1] @ faces.T), axis=1) > np.cos(np.radians(3.0))
+    y_xy = g.T_world_tcp[:, :2, 1] / np.linalg.norm(g.T_world_tcp[:, :2, 1], axis=1, keepdims=True)
+    aligned = np.max(np.abs(y_xy @ faces.T), axis=1) > np.cos(np.radians(3.0))
     assert aligned.any()
     best = np.flatnonzero(aligned)[0]
     tol = 0.0035 if view == "overhead" else 0.0015  # the overhead cloud samples the faces ~3 mm apart
     assert g.contact_width[best] == pytest.approx(size, abs=tol)
     assert size < g.width[best] <= GEOM.max_opening + 1e-12
     # The two contacts lie on opposite faces: half the size either side of the centre along the axis.
-    axis = g.T_world_tcp[best, :2, 1]
+    axis = y_xy[best]
     proj = (g.contacts[best, :, :2] - centre) @ axis
     assert proj[0] == pytest.approx(-size / 2, abs=tol) and proj[1] == pytest.approx(size / 2, abs=tol)
     # The grasp sits on the cube and closes horizontally, fingertips below its top and above the table.

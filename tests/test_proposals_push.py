@@ -1,0 +1,117 @@
+"""Push proposals: toward the centre (or the picking arm's side), starting outside the object, a stroke
+that brings it into the picking arm's reach, no ploughing into neighbours."""
+
+import numpy as np
+import pytest
+import trimesh
+
+from perception.scorer import AnalyticScorer
+from proposal_scenes import box, overhead, pen
+
+
+def band_reach(arm, T):
+    """CONTRACTS.md's reach bands (top-down); a tilted (push) tool reaches the outer strips too."""
+    T = np.asarray(T)
+    x, y = T[:, 0, 3], T[:, 1, 3]
+    tilted = T[:, 2, 2] > -np.cos(np.radians(15.0))
+    outer = np.where(tilted, 0.70, 0.53)
+    ok = (x >= 0.15) & (x <= 0.50)
+    return ok & ((y >= -0.28) & (y <= outer) if arm == "left" else (y <= 0.28) & (y >= -outer))
+
+
+@pytest.fixture(scope="module")
+def scorer(cfg):
+    assert cfg.robot.tools.left == "suction" and cfg.robot.tools.right == "gripper"
+    return AnalyticScorer(cfg)
+
+
+def check_push_geometry(cfg, obs, props, push):
+    pts = obs.points[props.segmentation.instance(push.object).points][:, :2]
+    u = push.direction
+    start, end = push.T_start[:2, 3], push.T_end[:2, 3]
+    ahead = (pts - start) @ u
+    # The start is behind the object (against the push) by at least the protecting distance.
+    assert np.all(ahead >= cfg.proposals.push.protect_distance - 1e-9)
+    assert np.isclose(np.linalg.norm(u), 1.0)
+    assert np.allclose(end - start, (cfg.proposals.push.protect_distance + push.stroke) * u)
+    # The tool's lowest point rides at the push height.
+    assert push.T_start[2, 3] >= cfg.proposals.push.height - 1e-9
+    return pts
+
+
+def test_pen_on_the_suction_side_is_pushed_toward_the_gripper(cfg, scorer):
+    """Push-to-grasp: a pen where only the left (suction) arm reaches."""
+    centre_xy = np.array([0.36, 0.42])
+    obs = overhead([pen(radius=0.005, length=0.12, xy=centre_xy, yaw=0.0)])
+    props = scorer.score(obs, reachable=band_reach)
+    assert len(props.grasps) > 0 and len(props.suctions) == 0
+    assert not np.any(band_reach("right", props.grasps.T_world_tcp))
+    assert len(props.pushes) >= 1
+    push = props.pushes[0]
+    assert push.arm == "left" and push.target_arm == "right" and push.reaches
+    to_centre = np.array([0.36, 0.0]) - centre_xy
+    assert push.direction @ to_centre / np.linalg.norm(to_centre) > np.cos(np.radians(41.0))
+    pts = check_push_geometry(cfg, obs, props, push)
+    # After the stroke the pen's grasps are within the right arm's reach.
+    moved = props.grasps.T_world_tcp.copy()
+    moved[:, :2, 3] += push.stroke * push.direction
+    assert np.any(band_reach("right", moved))
+    assert pts[:, 1].mean() + push.stroke * push.direction[1] <= 0.28 + 0.02
+
+
+def test_wide_box_on_the_gripper_side_is_pushed_toward_the_suction(cfg, scorer):
+    """Push-to-suction: a box too wide to grasp where only the right (gripper) arm reaches."""
+    obs = overhead([box((0.09, 0.07, 0.03), xy=(0.33, -0.45))])
+    props = scorer.score(obs, reachable=band_reach)
+    assert len(props.grasps) == 0 and len(props.suctions) > 0
+    push = props.pushes[0]
+    assert push.arm == "right" and push.target_arm == "left" and push.reaches
+    assert push.direction[1] > 0.5
+    check_push_geometry(cfg, obs, props, push)
+
+
+def test_objects_in_reach_are_not_pushed(scorer):
+    obs = overhead([box((0.09, 0.07, 0.03), xy=(0.35, 0.0)), pen(xy=(0.40, 0.15))])
+    props = scorer.score(obs, reachable=band_reach)
+    assert len(props.instances) == 2 and props.pushes == ()
+    assert scorer.score(obs).pushes == ()  # no reach test, no pushes
+
+
+def test_a_push_does_not_plough_into_a_neighbour(cfg, scorer):
+    """A box right between a thin standing cylinder (grasp only: the 10 mm cup overhangs it) and the
+    centre: the straight push is refused, a turned one is taken, and no proposal sweeps into the box."""
+    obj_xy = np.array([0.36, 0.42])
+    post = trimesh.creation.cylinder(radius=0.009, height=0.04, sections=24)
+    post.apply_translation([obj_xy[0], obj_xy[1], 0.02])
+    blocker = box((0.025, 0.025, 0.03), xy=(0.36, 0.37))  # below the pusher's housing
+    obs = overhead([post, blocker])
+    props = scorer.score(obs, reachable=band_reach)
+    lab = props.segmentation.labels
+    post_id = int(np.bincount(lab[(obs.point_seg == 2) & (lab >= 0)]).argmax())
+    assert not any(props.suctions.instance == post_id) and any(props.grasps.instance == post_id)
+    pushes = [p for p in props.pushes if p.object == post_id]
+    assert pushes, "some turned direction is free"
+    other = obs.points[obs.point_seg == 3][:, :2]
+    for p in pushes:
+        pts = check_push_geometry(cfg, obs, props, p)
+        u, v = p.direction, np.array([-p.direction[1], p.direction[0]])
+        c = obs.points[props.segmentation.instance(p.object).points].mean(axis=0)[:2]
+        s_obj, r_obj = (pts - c) @ u, (pts - c) @ v
+        s_o, r_o = (other - c) @ u, (other - c) @ v
+        swept = (s_o >= s_obj.min()) & (s_o <= s_obj.max() + p.stroke) & (r_o >= r_obj.min()) & (r_o <= r_obj.max())
+        assert not swept.any()
+        assert p.direction @ [0.0, -1.0] < np.cos(np.radians(10.0))  # not straight at the blocker
+
+
+def test_image_form_matches_the_world_form(cfg, scorer):
+    obs = overhead([pen(radius=0.005, length=0.12, xy=(0.36, 0.42), yaw=0.0)])
+    push = scorer.score(obs, reachable=band_reach).pushes[0]
+    x1, y1, x2, y2 = push.world
+    z = cfg.proposals.push.height
+    uv = obs.project(np.array([[x1, y1, z], [x2, y2, z]]))
+    x, y, theta, d = push.image
+    assert (x, y) == pytest.approx(tuple(uv[0]), abs=1e-6)
+    assert theta == pytest.approx(np.arctan2(*(uv[1] - uv[0])[::-1]), abs=1e-6)
+    assert d == pytest.approx(np.linalg.norm(uv[1] - uv[0]), abs=1e-6)
+    # World y runs along image -x (the overhead camera): a push toward -y runs toward image +x.
+    assert np.cos(theta) > 0.5
