@@ -105,44 +105,56 @@ def gripper_in_collision(
     points: np.ndarray,
     geom: GripperGeometry,
     approach_distance: float,
-    ignore_closing_region: bool = True,
     fingers: bool = True,
+    housing: bool = True,
+    point_labels: np.ndarray | None = None,
+    grasp_labels: np.ndarray | None = None,
 ) -> np.ndarray:
     """Model-free collision test of whole hands (N,) against cloud points (GraspNet-style).
 
     A hand collides when a point lies in a finger (at ``opening`` (N,) [m]), or in the housing or the
     volume it sweeps over the last ``approach_distance`` [m] of a straight approach along +z (the
-    fingers' own sweep lies inside the housing's). Points between the pads are the object and do not
-    count (``ignore_closing_region``). ``fingers=False`` tests the housing and its sweep only.
+    fingers' own sweep lies inside the housing's). Points between the pads are the grasped object and
+    do not count, unless labels are given: then a point between the pads whose ``point_labels`` entry
+    differs from the hand's ``grasp_labels`` entry (another object) collides. ``fingers`` /
+    ``housing`` select the parts tested.
     """
     T = np.asarray(T_world_tcp, dtype=float)
     n = len(T)
     hit = np.zeros(n, dtype=bool)
-    if n == 0:
+    if n == 0 or not (fingers or housing):
         return hit
     hx, hy = geom.housing_half
-    z0, z1 = geom.palm_z - geom.housing_height - approach_distance, geom.tip_z
-    half_y = np.maximum(hy, opening / 2 + geom.pad_thickness)
-    centre_local = np.array([0.0, 0.0, 0.5 * (z0 + z1)])
-    centres = T[:, :3, :3] @ centre_local + T[:, :3, 3]
-    radius = np.sqrt(max(hx, geom.pad_half_width) ** 2 + half_y**2 + (0.5 * (z1 - z0)) ** 2)
-    lists = tree.query_ball_point(centres, radius, workers=-1)
-    lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
-    if lens.sum() == 0:
-        return hit
-    flat = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if len(x)])
-    owner = np.repeat(np.arange(n), lens)
-    local = np.einsum("nji,nj->ni", T[owner, :3, :3], points[flat] - T[owner, :3, 3])
-    x, y, z = local[:, 0], local[:, 1], local[:, 2]
-    half_open = opening[owner] / 2
-    housing = (np.abs(x) <= hx) & (np.abs(y) <= hy) & (z >= z0) & (z <= geom.palm_z)
-    finger = (np.abs(x) <= geom.pad_half_width) & (z >= geom.palm_z) & (z <= geom.tip_z) & \
-        (np.abs(y) >= half_open) & (np.abs(y) <= half_open + geom.pad_thickness)
-    bad = housing | finger if fingers else housing
-    if not ignore_closing_region:
-        bad |= (np.abs(x) <= geom.pad_half_width) & (z >= geom.palm_z) & (z <= geom.tip_z) & (np.abs(y) < half_open)
-    np.logical_or.at(hit, owner[bad], True)
-    return hit
+    z_house = geom.palm_z - geom.housing_height - approach_distance
+    z0 = z_house if housing else geom.palm_z
+    z1 = geom.tip_z if fingers else geom.palm_z
+    half_y = np.maximum(hy if housing else 0.0, opening / 2 + geom.pad_thickness if fingers else 0.0)
+    half_x = max(hx if housing else 0.0, geom.pad_half_width if fingers else 0.0)
+    centres = T[:, :3, :3] @ np.array([0.0, 0.0, 0.5 * (z0 + z1)]) + T[:, :3, 3]
+    radius = np.sqrt(half_x**2 + half_y**2 + (0.5 * (z1 - z0)) ** 2)
+    bad_total = np.zeros(n, dtype=bool)
+    # Balls of different radii per hand: query in groups of equal opening to keep one call each.
+    for r in np.unique(np.round(radius, 4)):
+        sel = np.flatnonzero(np.isclose(np.round(radius, 4), r))
+        lists = tree.query_ball_point(centres[sel], float(r) + 1e-6, workers=-1)
+        lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(sel))
+        if lens.sum() == 0:
+            continue
+        flat = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if len(x)])
+        owner = sel[np.repeat(np.arange(len(sel)), lens)]
+        local = np.einsum("nji,nj->ni", T[owner, :3, :3], points[flat] - T[owner, :3, 3])
+        x, y, z = local[:, 0], local[:, 1], local[:, 2]
+        half_open = opening[owner] / 2
+        bad = np.zeros(len(flat), dtype=bool)
+        if housing:
+            bad |= (np.abs(x) <= hx) & (np.abs(y) <= hy) & (z >= z_house) & (z <= geom.palm_z)
+        if fingers:
+            in_pads = (np.abs(x) <= geom.pad_half_width) & (z >= geom.palm_z) & (z <= geom.tip_z)
+            bad |= in_pads & (np.abs(y) >= half_open) & (np.abs(y) <= half_open + geom.pad_thickness)
+            if point_labels is not None and grasp_labels is not None:
+                bad |= in_pads & (np.abs(y) < half_open) & (point_labels[flat] != grasp_labels[owner])
+        np.logical_or.at(bad_total, owner[bad], True)
+    return bad_total | hit
 
 
 def cloud_spacing(tree: cKDTree, points: np.ndarray) -> float:
@@ -254,7 +266,7 @@ def propose_grasps(
     # The housing is big: a coarser cloud (at least 5 mm voxels) is precise enough there and much faster.
     coarse = voxel_downsample(coll_pts, max(cfg.collision_voxel, _HOUSING_VOXEL))[0]
     keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(coarse), coarse, geom,
-                                         cfg.approach_distance, fingers=False)
+                                       cfg.approach_distance, fingers=False)
     T, opening, cw, score, inst, contacts = T[keep], opening[keep], cw[keep], score[keep], inst[keep], contacts[keep]
     order = pose_nms(T, score, cfg.nms_distance, np.radians(cfg.nms_angle_deg), symmetric_z=True, max_keep=cfg.max_proposals)
     return GraspProposals(T[order], opening[order], cw[order], score[order], inst[order], contacts[order])
@@ -420,275 +432,6 @@ class _HandSearch:
         best = align.max(-1, keepdims=True)
         sel = (patch & (align >= best - _FACE_COS)).astype(float)
         return normalize(np.einsum("nk,nkd->nd", sel, cand))
-
-
-def cloud_spacing(tree: cKDTree, points: np.ndarray) -> float:
-    """Median distance [m] from ``points`` to their nearest other point of the tree's cloud."""
-    if len(points) == 0 or tree.n < 2:
-        return 0.0
-    d, _ = tree.query(points, k=2, workers=-1)
-    return float(np.median(d[:, 1]))
-
-
-def propose_grasps(
-    points: np.ndarray,
-    normals: np.ndarray,
-    labels: np.ndarray,
-    table_normal: np.ndarray,
-    table_offset: float,
-    cfg: GraspProposalConfig,
-    geom: GripperGeometry,
-    rng: np.random.Generator,
-    viewpoint: np.ndarray | None = None,
-    dense_points: np.ndarray | None = None,
-    dense_labels: np.ndarray | None = None,
-    normals_cfg: tuple[int, float] = (16, 0.015),
-) -> GraspProposals:
-    """Grasp proposals on the instances of a world cloud.
-
-    Args:
-        points: (N, 3) world [m].
-        normals: (N, 3) unit outward normals (perception.normals).
-        labels: (N,) instance id per point (< 0: table / noise, never grasped, always an obstacle).
-        table_normal, table_offset: the table plane ``n . x = c`` (fingertips stay above it).
-        cfg: the ``proposals.grasp`` settings.
-        geom: the gripper (perception.tool_geometry.gripper_geometry()).
-        rng: for sampling the contact points.
-        viewpoint: camera centre in world (3,); None: views straight down.
-        dense_points, dense_labels: a finer labelled picture of the objects (segmentation's image
-            voxels) for the contact and collision tests; default: the cloud's points off the table.
-            The table itself is the plane (fingertips and palm corners stay ``table_clearance`` above).
-        normals_cfg: (k neighbours, max radius [m]) of the PCA normals of the dense points.
-    """
-    pts = np.asarray(points, dtype=float)
-    nrm = np.asarray(normals, dtype=float)
-    labels = np.asarray(labels, dtype=np.int64)
-    n_up = np.asarray(table_normal, dtype=float)
-    samples = allocate_samples(labels, cfg.samples, cfg.min_samples_per_instance, rng)
-    if len(samples) == 0:
-        return GraspProposals.empty()
-    if dense_points is not None:
-        coll_pts, coll_lab, _ = voxel_downsample(dense_points, cfg.collision_voxel, dense_labels)
-        coll_nrm = estimate_normals(coll_pts, normals_cfg[0], normals_cfg[1], viewpoint, coll_lab).normals
-    else:
-        off_table = labels != TABLE
-        coll_pts, coll_lab, coll_nrm = voxel_downsample(pts[off_table], cfg.collision_voxel, labels[off_table], nrm[off_table])
-        coll_nrm = normalize(coll_nrm)
-    if len(coll_pts) == 0:
-        return GraspProposals.empty()
-    view = normalize(coll_pts - viewpoint) if viewpoint is not None else np.broadcast_to(DOWN, coll_pts.shape)
-    side_seen = np.abs(np.sum(coll_nrm * view, axis=1)) < np.cos(np.radians(cfg.side_view_angle_deg))
-    tree = cKDTree(coll_pts)
-    spacing = cloud_spacing(tree, pts[samples])
-    W = geom.max_opening
-    depth_cap = geom.closing_depth
-    # Neighbourhoods reach the outer face of a finger of the widest hand the search can build.
-    margin = cfg.width_margin + spacing / 2
-    y_finger = W / 2 + 2 * margin + geom.pad_thickness
-    r_nb = float(np.sqrt(y_finger**2 + geom.pad_half_width**2 + depth_cap**2))
-
-    p_s, n_s, l_s = pts[samples], nrm[samples], labels[samples]
-    # Approaches (S, 2, 3): along the inward normal, and straight down; each kept if not tilted too far.
-    appr = np.stack([-n_s, np.broadcast_to(DOWN, n_s.shape)], axis=1)
-    a_ok = appr @ DOWN >= np.cos(np.radians(cfg.max_approach_tilt_deg)) - 1e-9
-    duplicate = a_ok[:, 0] & (np.sum(appr[:, 0] * appr[:, 1], axis=1) >= np.cos(np.radians(10.0)))
-    a_ok[:, 1] &= cfg.top_down & ~duplicate
-
-    # Hand axes = the valid (sample, approach) pairs, grouped by neighbourhood size so each chunk pads
-    # its neighbour lists (nearest first) only to its own largest.
-    col_s, col_a = np.nonzero(a_ok)
-    counts = np.asarray(tree.query_ball_point(p_s, r_nb, return_length=True, workers=-1))
-    K = int(min(max(int(counts.max()), 1), _MAX_NEIGHBOURS))
-    dist, idx = tree.query(p_s, k=K, distance_upper_bound=r_nb, workers=-1)
-    if K == 1:
-        dist, idx = dist[:, None], idx[:, None]
-    nb_valid = np.isfinite(dist)
-    idx = np.where(nb_valid, idx, 0)
-    order = np.argsort(counts[col_s], kind="stable")
-    col_s, col_a = col_s[order], col_a[order]
-
-    search = _HandSearch(cfg, geom, n_up, table_offset, spacing)
-    found = []
-    for a0 in range(0, len(col_s), _CHUNK):
-        cs, ca = col_s[a0:a0 + _CHUNK], col_a[a0:a0 + _CHUNK]
-        kc = max(int(min(counts[cs].max(), K)), 1)
-        ix = idx[cs, :kc]
-        res = search.run(p_s[cs], appr[cs, ca], l_s[cs], coll_pts[ix], coll_lab[ix], coll_nrm[ix], view[ix],
-                         side_seen[ix], nb_valid[cs, :kc])
-        if res is not None:
-            found.append(res)
-    if not found:
-        return GraspProposals.empty()
-    T, opening, cw, score, inst, contacts = (np.concatenate(c) for c in zip(*found))
-    if len(score) == 0:
-        return GraspProposals.empty()
-
-    # Whole-hand checks on the survivors: table under every low corner, housing + approach sweep.
-    corners = np.stack([geom.low_corners(o) for o in opening])  # (n, 12, 3) TCP frame
-    corners_w = np.einsum("nij,nkj->nki", T[:, :3, :3], corners) + T[:, None, :3, 3]
-    above = np.all(corners_w @ n_up - table_offset >= cfg.table_clearance - 1e-9, axis=1)
-    keep = above & (score >= cfg.min_score)
-    # The housing is big: a coarser cloud (at least 5 mm voxels) is precise enough there and much faster.
-    coarse = voxel_downsample(coll_pts, max(cfg.collision_voxel, _HOUSING_VOXEL))[0]
-    keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(coarse), coarse, geom,
-                                         cfg.approach_distance, fingers=False)
-    T, opening, cw, score, inst, contacts = T[keep], opening[keep], cw[keep], score[keep], inst[keep], contacts[keep]
-    order = pose_nms(T, score, cfg.nms_distance, np.radians(cfg.nms_angle_deg), symmetric_z=True, max_keep=cfg.max_proposals)
-    return GraspProposals(T[order], opening[order], cw[order], score[order], inst[order], contacts[order])
-
-
-class _HandSearch:
-    """The closing-region tests of :func:`propose_grasps` for a chunk of samples."""
-
-    def __init__(self, cfg: GraspProposalConfig, geom: GripperGeometry, n_up: np.ndarray, table_offset: float, spacing: float):
-        self.cfg, self.geom = cfg, geom
-        self.n_up, self.table_offset = n_up, table_offset
-        self.spacing = spacing
-        # Observed extremes lie up to about half a point spacing inside the true surface.
-        self.margin = cfg.width_margin + spacing / 2
-        self.min_clear = cfg.min_clearance + spacing / 2
-        # Object extents are measured out to W / 2 + margin: an object reaching that far may be wider
-        # than what is measured, and then the finger test on the wider neighbourhood rejects the hand.
-        self.y_reach = geom.max_opening / 2 + self.margin
-        theta = np.arange(cfg.rotations) * np.pi / cfg.rotations
-        self.cth, self.sth = np.cos(theta), np.sin(theta)
-        self.depths = np.minimum(np.asarray(cfg.depths, dtype=float), geom.closing_depth)
-        # Envelope bins no narrower than the point spacing (else sparse clouds leave most of them empty).
-        n_bins = int(np.clip(np.floor(2 * geom.pad_half_width / max(spacing, 1e-6)), 2, max(cfg.pad_bins, 2)))
-        n_bins = min(n_bins, cfg.pad_bins) if cfg.pad_bins >= 2 else 1
-        edges = np.linspace(-geom.pad_half_width, geom.pad_half_width, n_bins + 1)
-        self.bin_x = 0.5 * (edges[:-1] + edges[1:])
-
-    def run(self, p, appr, lab_s, nb_pts, nb_lab, nb_nrm, nb_view, nb_side, nb_valid):
-        """Candidates for C hand axes: sample points p (C, 3), approaches (C, 3), labels (C,), and
-        their neighbours (C, K, ...). Returns (T, opening, contact width, score, instance, contacts)."""
-        cfg, g = self.cfg, self.geom
-        cth, sth = self.cth, self.sth
-        W, hw, t_pad, L = g.max_opening, g.pad_half_width, g.pad_thickness, g.closing_depth
-        e1, e2 = orthonormal_basis(appr)  # (C, 3)
-        V = nb_pts - p[:, None, :]  # (C, K, 3)
-        u = np.einsum("ckd,cd->ck", V, e1)[:, None, :]
-        v = np.einsum("ckd,cd->ck", V, e2)[:, None, :]
-        w = np.einsum("ckd,cd->ck", V, appr)[:, None, :]  # depth along the approach from the sample
-        c3, s3 = cth[None, :, None], sth[None, :, None]
-        x = u * c3 + v * s3  # (C, R, K)
-        y = -u * s3 + v * c3
-        valid = nb_valid[:, None, :] & (np.abs(x) <= hw)
-        same = (nb_lab == lab_s[:, None])[:, None, :]
-        other = ((nb_lab >= 0) & (nb_lab != lab_s[:, None]))[:, None, :]  # another instance (noise is not)
-        # Hand axes per (axis, rotation).
-        xa = e1[:, None, :] * cth[None, :, None] + e2[:, None, :] * sth[None, :, None]  # (C, R, 3)
-        ya = -e1[:, None, :] * sth[None, :, None] + e2[:, None, :] * cth[None, :, None]
-        za = np.broadcast_to(appr[:, None, :], xa.shape)
-        # The deepest fingertip depth the table allows (tip corners at full opening) is one more depth.
-        h_p = p @ self.n_up - self.table_offset
-        down = -(za @ self.n_up)
-        drop = hw * np.abs(xa @ self.n_up) + (W / 2 + t_pad) * np.abs(ya @ self.n_up)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            d_table = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance - drop) / down, np.inf)
-        d_table = np.minimum(d_table, L)
-        depth_sets = [np.full(d_table.shape, d) for d in self.depths]
-        depth_sets.append(np.where((d_table > 0) & (d_table < self.depths.max()), d_table, np.nan))
-
-        out = []
-        for d in depth_sets:
-            usable = np.isfinite(d) & (d <= d_table + 1e-9)
-            if not usable.any():
-                continue
-            dd = d[..., None]
-            band = valid & (w >= dd - L) & (w <= dd)
-            obj = band & same & (np.abs(y) <= self.y_reach)
-            cnt = obj.sum(-1)
-            good = usable & (cnt >= cfg.min_points)
-            if not good.any():
-                continue
-            ymin = np.where(obj, y, np.inf).min(-1)
-            ymax = np.where(obj, y, -np.inf).max(-1)
-            cw = np.where(good, ymax - ymin, 0.0)
-            opening = np.minimum(cw + 2 * self.margin, W)
-            good &= opening - cw >= 2 * self.min_clear - 1e-9
-            with np.errstate(invalid="ignore"):
-                c = np.where(good, 0.5 * (ymin + ymax), 0.0)
-            yc = np.abs(y - c[..., None])
-            ho = opening[..., None] / 2
-            good &= ~(band & other & (yc < ho)).any(-1)  # no other instance between the pads
-            good &= ~(band & (yc >= ho) & (yc <= ho + t_pad)).any(-1)  # nothing in the fingers
-            if not good.any():
-                continue
-            ci, ri = np.nonzero(good)
-            # A contact is on a rim (the visible surface ends there) unless the object goes on beyond it
-            # in the pad's slab at another depth (then the band just cuts a surface that recedes).
-            slab = valid[ci, ri] & same[ci, 0]
-            yy = y[ci, ri]
-            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band)).any(-1)
-            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band)).any(-1)
-            q = self._quality(x[ci, ri], yy, w[ci, 0], obj[ci, ri], ymin[ci, ri], ymax[ci, ri], xa[ci, ri], ya[ci, ri],
-                              nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri])
-            score, x_lo, x_hi, w_lo, w_hi = q
-            keep = score > 0
-            ci, ri = ci[keep], ri[keep]
-            X, Y, Z = xa[ci, ri], ya[ci, ri], za[ci, ri]
-            tcp = p[ci] + Z * (d[ci, ri] - g.tip_z)[:, None] + Y * c[ci, ri, None]
-            T = frames_from_axes(X, Y, Z, tcp)
-            con = np.stack([
-                p[ci] + X * x_lo[keep, None] + Y * ymin[ci, ri, None] + Z * w_lo[keep, None],
-                p[ci] + X * x_hi[keep, None] + Y * ymax[ci, ri, None] + Z * w_hi[keep, None],
-            ], axis=1)
-            out.append((T, opening[ci, ri], cw[ci, ri], score[keep], lab_s[ci], con))
-        if not out:
-            return None
-        return tuple(np.concatenate(c) for c in zip(*out))
-
-    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side, rim_lo, rim_hi, depth):
-        """Friction-angle quality times pad support for n candidates (arrays (n, K) / (n, 3) / (n, K, 3))."""
-        cfg, hw = self.cfg, self.geom.pad_half_width
-        nbins = len(self.bin_x)
-        b = np.clip(((x + hw) / (2 * hw) * nbins).astype(np.int64), 0, nbins - 1)
-        env_lo = np.full(x.shape[:1] + (nbins,), np.inf)
-        env_hi = np.full(x.shape[:1] + (nbins,), -np.inf)
-        for k in range(nbins):
-            mk = obj & (b == k)
-            env_lo[:, k] = np.where(mk, y, np.inf).min(-1)
-            env_hi[:, k] = np.where(mk, y, -np.inf).max(-1)
-        occ = np.isfinite(env_lo)
-        slope_lo = _envelope_slope(self.bin_x, env_lo, occ)
-        slope_hi = _envelope_slope(self.bin_x, env_hi, occ)
-        patch_lo = obj & (y <= ymin[:, None] + cfg.contact_band)
-        patch_hi = obj & (y >= ymax[:, None] - cfg.contact_band)
-        m_lo = self._contact_normal(patch_lo, slope_lo, -Y, X, Y, nrm, view, side, rim_lo)
-        m_hi = self._contact_normal(patch_hi, slope_hi, Y, X, Y, nrm, view, side, rim_hi)
-        x_lo, x_hi = _patch_mean(x, patch_lo), _patch_mean(x, patch_hi)
-        # The squeezing line runs along y through both patches where their spans across the pad
-        # overlap; otherwise it joins their nearest ends.
-        lo_min, lo_max = np.where(patch_lo, x, np.inf).min(-1), np.where(patch_lo, x, -np.inf).max(-1)
-        hi_min, hi_max = np.where(patch_hi, x, np.inf).min(-1), np.where(patch_hi, x, -np.inf).max(-1)
-        offset = np.where(hi_min > lo_max, hi_min - lo_max, np.where(lo_min > hi_max, hi_max - lo_min, 0.0))
-        line = normalize(X * offset[:, None] + Y * (ymax - ymin)[:, None])
-        cos_min = np.clip(np.minimum(-np.sum(line * m_lo, -1), np.sum(line * m_hi, -1)), -1.0, 1.0)
-        tan_max = np.sqrt(np.maximum(1.0 - cos_min**2, 0.0)) / np.maximum(cos_min, 1e-9)
-        quality = np.where(cos_min > 0, 1.0 - tan_max / cfg.friction, 0.0)
-        xs_min = np.where(obj, x, np.inf).min(-1)
-        xs_max = np.where(obj, x, -np.inf).max(-1)
-        across = np.clip((xs_max - xs_min + self.spacing) / (2 * hw), 0.0, 1.0)
-        top = np.where(obj, w, np.inf).min(-1)  # the object's top in the closing region, along the approach
-        along = np.clip((depth - top) / (self.geom.closing_depth / 2), 0.0, 1.0)
-        support = across * along
-        score = np.where(quality > 0, quality * support, 0.0)
-        return score, x_lo, x_hi, _patch_mean(w, patch_lo), _patch_mean(w, patch_hi)
-
-    @staticmethod
-    def _contact_normal(patch, slope, outward, X, Y, nrm, view, side, rim):
-        """Outward contact normals (n, 3): observed side normals, and the hidden side under a rim
-        (where ``rim`` (n,) is False, every patch point counts with its observed normal)."""
-        side = side | ~rim[:, None]
-        seen = (patch & side).astype(float)
-        facing = (patch & ~side).astype(float)
-        observed = np.einsum("nk,nkd->nd", seen, nrm)
-        v_mean = normalize(np.einsum("nk,nkd->nd", facing, view))
-        tangent = normalize(X + slope[:, None] * Y)
-        rim = normalize(np.cross(v_mean, tangent))
-        rim *= np.where(np.sum(rim * outward, -1) < 0, -1.0, 1.0)[:, None]
-        return normalize(observed + facing.sum(-1)[:, None] * rim)
 
 
 def _envelope_slope(bin_x: np.ndarray, env: np.ndarray, occ: np.ndarray) -> np.ndarray:
