@@ -506,6 +506,26 @@ class PushProposalConfig:
 
 
 @dataclass(frozen=True)
+class LabelsConfig:
+    """Dense training labels from the ground-truth meshes (perception.labels)."""
+
+    grasp_samples_per_object: int  # [-] first contacts sampled on each mesh
+    grasp_approaches: int  # [-] approach directions tried about each antipodal axis
+    grasp_offsets: tuple[float, ...]  # [m] TCP moved back along the approach from the contacts' midpoint
+    suction_spacing: float  # [m] spacing of the dense mesh samples scored for suction
+    scene_spacing: float  # [m] spacing of the clutter's surface samples for the collision tests
+    label_radius: float  # [m] a visible point takes the labels of mesh labels this close
+
+    def __post_init__(self):
+        _check(1 <= self.grasp_samples_per_object <= 100000, "grasp_samples_per_object", f"must be in [1, 100000], got {self.grasp_samples_per_object}")
+        _check(1 <= self.grasp_approaches <= 72, "grasp_approaches", f"must be in [1, 72], got {self.grasp_approaches}")
+        _check(len(self.grasp_offsets) >= 1 and all(0.0 <= o <= 0.04 for o in self.grasp_offsets), "grasp_offsets", "needs 1 or more offsets in [0, 0.04] m")
+        _check(0.0005 <= self.suction_spacing <= 0.01, "suction_spacing", f"must be in [0.0005, 0.01] m, got {self.suction_spacing}")
+        _check(0.0005 <= self.scene_spacing <= 0.01, "scene_spacing", f"must be in [0.0005, 0.01] m, got {self.scene_spacing}")
+        _check(0.0005 <= self.label_radius <= 0.03, "label_radius", f"must be in [0.0005, 0.03] m, got {self.label_radius}")
+
+
+@dataclass(frozen=True)
 class ProposalsConfig:
     """Analytic proposals: ``perception.scorer.AnalyticScorer`` and the ``pgs propose`` command."""
 
@@ -514,6 +534,7 @@ class ProposalsConfig:
     grasp: GraspProposalConfig
     suction: SuctionProposalConfig
     push: PushProposalConfig
+    labels: LabelsConfig
     draw_top_k: int  # [-] proposals of each kind drawn in proposals.png
 
     def __post_init__(self):

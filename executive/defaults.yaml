@@ -64,7 +64,7 @@ proposals:
     friction: 0.5                  # conservative against the simulator's 0.8
     width_margin: 0.005            # [m] per side
     min_clearance: 0.002           # [m] per side
-    table_clearance: 0.004         # [m]
+    table_clearance: 0.003         # [m] fingertips over the table (a 10 mm pen: contacts 1.5 mm inside the pad tips)
     approach_distance: 0.05        # [m]
     contact_band: 0.003            # [m]
     side_view_angle_deg: 60.0      # nearer face-on, a contact on a surface's rim takes its hidden side along the view ray
@@ -103,5 +103,12 @@ proposals:
     path_clearance: 0.005          # [m]
     table_margin: 0.02             # [m]
     top_k_reach: 3
+  labels:                          # dense training labels from the meshes (perception/labels.py)
+    grasp_samples_per_object: 300
+    grasp_approaches: 12           # about each antipodal axis (those tilted over max_approach_tilt_deg are dropped)
+    grasp_offsets: [0.0, 0.01]     # [m] TCP back from the contacts' midpoint along the approach
+    suction_spacing: 0.002         # [m]
+    scene_spacing: 0.003           # [m]
+    label_radius: 0.005            # [m]
   draw_top_k: 15
 # --- end proposals ---

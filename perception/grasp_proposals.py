@@ -26,7 +26,7 @@ asks that the line between the contacts (normal to the approach) lies inside bot
 with ``theta_max`` the larger of the two angles between the contact line and the inward contact
 normals (the line runs along the closing axis where the two contact patches overlap across the pad,
 as flat pads squeeze along it), and ``support`` the pads' hold on the object: the fraction of the pad
-width with object under it times the depth the pads reach past the object's top in the closing region,
+width the narrower contact patch spans (a face fills it, a corner touches it in a point) times the depth the pads reach past the object's top in the closing region,
 as a fraction of half the pad length (capped at 1; deeper grasps hold better).
 
 Frames: world points; each proposal is ``T_world_tcp`` with z = approach, y = closing direction,
@@ -402,9 +402,10 @@ class _HandSearch:
         cos_min = np.clip(np.minimum(-np.sum(line * m_lo, -1), np.sum(line * m_hi, -1)), -1.0, 1.0)
         tan_max = np.sqrt(np.maximum(1.0 - cos_min**2, 0.0)) / np.maximum(cos_min, 1e-9)
         quality = np.where(cos_min > 0, 1.0 - tan_max / cfg.friction, 0.0)
-        xs_min = np.where(obj, x, np.inf).min(-1)
-        xs_max = np.where(obj, x, -np.inf).max(-1)
-        across = np.clip((xs_max - xs_min + self.spacing) / (2 * hw), 0.0, 1.0)
+        # Contact area across the pad: the narrower contact patch's span (a face fills the pad, a corner
+        # or edge touches it in a point).
+        span = np.minimum(lo_max - lo_min, hi_max - hi_min)
+        across = np.clip((span + self.spacing) / (2 * hw), 0.0, 1.0)
         top = np.where(obj, w, np.inf).min(-1)  # the object's top in the closing region, along the approach
         along = np.clip((depth - top) / (self.geom.closing_depth / 2), 0.0, 1.0)
         support = across * along
