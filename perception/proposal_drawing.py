@@ -62,8 +62,7 @@ def draw_proposals(proposals, obs: Observation, path: str | Path, top_k: int = 1
         cmap = "gray"
     width_px, height_px = box[1] - box[0], box[2] - box[3]
     fig, ax = plt.subplots(figsize=(12, max(12 * height_px / max(width_px, 1), 3)), dpi=100)
-    cm = plt.get_cmap(cmap).copy()
-    cm.set_bad("black")
+    cm = plt.get_cmap(cmap).with_extremes(bad="black")
     ax.imshow(background, cmap=cm, vmin=vmin, vmax=vmax, interpolation="nearest")
     ax.set_xlim(box[0], box[1])
     ax.set_ylim(box[2], box[3])
