@@ -106,28 +106,27 @@ def draw(result: dict, cfg, path: Path) -> None:
     img[lt & rt] = (0.6, 0.9, 0.6)
     step = float(xs[1] - xs[0])
     fig, ax = plt.subplots(figsize=(9, 4.6))
-    # Top view with the robot at the bottom: horizontal axis = world -y (robot's right on the right).
-    ax.imshow(img, origin="lower", extent=[-(ys[0] - step / 2), -(ys[-1] + step / 2), xs[0] - step / 2, xs[-1] + step / 2],
+    # Top view, robot at the bottom: x up the page, +y (the robot's left) to the left.
+    ax.imshow(img, origin="lower", extent=[ys[0] - step / 2, ys[-1] + step / 2, xs[0] - step / 2, xs[-1] + step / 2],
               interpolation="nearest")
     t = cfg.world.table
     (x0, x1), (y0, y1) = t.x_range, t.y_range
-    ax.add_patch(Rectangle((-y1, x0), y1 - y0, x1 - x0, fill=False, lw=2, ec="k", label="table (clearing area)"))
+    ax.add_patch(Rectangle((y0, x0), y1 - y0, x1 - x0, fill=False, lw=2, ec="k", label="table (clearing area)"))
     ax.add_patch(Rectangle((-0.1997, -0.36), 0.3994, 0.36 + 0.135, fc="0.4", ec="k", label="YuMi body"))
     d = cfg.world.dropoff
     for arm in ("left", "right"):
         cx, cy = getattr(d, arm)
         bx, by, _ = d.bin_size
-        ax.add_patch(Rectangle((-cy - by / 2, cx - bx / 2), by, bx, fc="none", ec="purple", lw=1.5, ls="--"))
-        ax.text(-cy, cx, f"drop\n{arm}", ha="center", va="center", fontsize=7, color="purple")
+        ax.add_patch(Rectangle((cy - by / 2, cx - bx / 2), by, bx, fc="none", ec="purple", lw=1.5, ls="--"))
+        ax.text(cy, cx, f"drop\n{arm}", ha="center", va="center", fontsize=7, color="purple")
     handles = [Rectangle((0, 0), 1, 1, fc=c) for c in [(0.6, 0.9, 0.6), (0.55, 0.75, 1.0), (1.0, 0.65, 0.55), (0.85, 0.85, 0.85)]]
     ax.legend(handles + [Rectangle((0, 0), 1, 1, fill=False, ec="k", lw=2)],
               ["both arms (top-down)", "left arm only (suction)", "right arm only (gripper)", "tilted push only", "table"],
-              loc="upper right", fontsize=7, framealpha=0.9)
-    ax.set_xlabel("world y [m]  (robot's left <-  -> robot's right)")
+              loc="lower left", fontsize=7, framealpha=0.9)
+    ax.set_xlabel("world y [m]   (<- robot's left | robot's right ->)")
     ax.set_ylabel("world x [m] (away from the robot)")
-    ax.set_xticks(np.arange(-0.8, 0.81, 0.2), [f"{-v:.1f}" for v in np.arange(-0.8, 0.81, 0.2)])
     ax.set_title(f"YuMi reach at TCP height {TCP_HEIGHT * 100:.0f} cm over the table (grid {step * 100:.1f} cm)")
-    ax.set_xlim(-(ys[0] - step / 2), -(ys[-1] + step / 2))
+    ax.set_xlim(ys[-1] + step / 2, ys[0] - step / 2)
     ax.set_ylim(-0.38, xs[-1] + step / 2)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -17,9 +17,9 @@ world:
   # The wide table: sized from the reach analysis (benchmarks/reach_analysis.py, picture in the
   # README): a centre band both arms reach top-down, a band on each side only that side's arm
   # reaches, and outer strips that only a tilted push stroke reaches.
-  table: {size: [0.42, 1.36], center: [0.36, 0.0], thickness: 0.04, friction: 0.8}
+  table: {size: [0.36, 1.20], center: [0.37, 0.0], thickness: 0.04, friction: 0.8}
   camera:
-    position: [0.60, 0.0, 1.30]    # [m] above the table top, looking straight down
+    position: [0.62, 0.0, 1.30]    # [m] above the table top, looking straight down
     resolution: [1032, 772]        # [px] PhoXi M native
     fovy_deg: 45.0                 # [deg] across the 772 rows
     near: 0.3
