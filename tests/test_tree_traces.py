@@ -1,0 +1,126 @@
+"""Tick traces of the mission tree with scripted leaves (as py_trees' own tests write them down).
+
+Each trace lists, per tick, the leaves visited with their status: S success, F failure, R running.
+"""
+
+import py_trees
+import pytest
+from py_trees.common import Status
+
+from behaviors.tree import LEAF_NAMES, create_mission_tree
+
+S, F, R = Status.SUCCESS, Status.FAILURE, Status.RUNNING
+CODE = {S: "S", F: "F", R: "R"}
+
+
+class Scripted(py_trees.behaviour.Behaviour):
+    """A leaf that returns the next status of its script on each tick (the last one repeats)."""
+
+    def __init__(self, name, script, world):
+        super().__init__(name)
+        self.script = list(script)
+        self.world = world
+
+    def update(self):
+        status = self.script.pop(0) if len(self.script) > 1 else self.script[0]
+        if callable(status):
+            status = status(self.world)
+        self.world.setdefault("calls", []).append(self.name)
+        return status
+
+
+class Leaves:
+    def __init__(self, scripts, world=None):
+        self.scripts, self.world = scripts, world if world is not None else {}
+
+    def make(self, name):
+        return Scripted(name, self.scripts.get(name, [S]), self.world)
+
+
+
+
+def run_ticks(root, ticks):
+    """Tick ``ticks`` times; per tick, the leaves that were ticked, in order, with their status."""
+    lines = []
+    for _ in range(ticks):
+        ticked = []
+        for node in root.tick():
+            if node.name in LEAF_NAMES:
+                ticked.append(f"{node.name}:{CODE[node.status]}")
+        lines.append(" ".join(ticked) + f" -> {CODE[root.status]}")
+    return lines
+
+
+def test_select_falls_back_to_push():
+    root = create_mission_tree(Leaves({"MissionOver": [F], "SelectPrehensile": [F], "ExecutePush": [R, S]}))
+    assert run_ticks(root, 2) == [
+        # 1. nothing reachable to pick: push instead; the push is under way
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:F SelectPush:S ExecutePush:R -> R",
+        # 2. the push ends; the cycle succeeds (the next tick re-perceives)
+        "ExecutePush:S -> S",
+    ]
+
+
+def test_push_limit_reached_gives_up_the_object():
+    root = create_mission_tree(Leaves({"MissionOver": [F], "SelectPrehensile": [F], "SelectPush": [F]}))
+    assert run_ticks(root, 1) == [
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:F SelectPush:F GiveUp:S -> S",
+    ]
+
+
+def test_failed_attempt_recovers_without_pushing():
+    root = create_mission_tree(Leaves({"MissionOver": [F], "Verify": [F], "Approach": [R, S]}))
+    assert run_ticks(root, 2) == [
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:S Approach:R -> R",
+        # the grasp slipped: recover (release, back off); the push branch is not tried
+        "Approach:S Engage:S Lift:S Verify:F RecoverAttempt:S -> S",
+    ]
+
+
+def test_successful_pick_places_the_object():
+    root = create_mission_tree(Leaves({"MissionOver": [F]}))
+    assert run_ticks(root, 1) == [
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:S Approach:S Engage:S Lift:S Verify:S Place:S -> S",
+    ]
+
+
+def test_attempt_budget_ends_the_mission():
+    budget = 2
+    world = {"attempts": 0, "done": False}
+
+    def verify(w):
+        w["attempts"] += 1
+        return S
+
+    def over(w):
+        if w["attempts"] >= budget:
+            w["done"] = True
+            return S
+        return F
+
+    root = create_mission_tree(Leaves({"MissionOver": [over], "Verify": [verify]}, world))
+    lines = []
+    while not world["done"]:
+        lines += run_ticks(root, 1)
+        assert len(lines) < 10
+    assert lines == [
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:S Approach:S Engage:S Lift:S Verify:S Place:S -> S",
+        "Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:S Approach:S Engage:S Lift:S Verify:S Place:S -> S",
+        # 3. two attempts made: the budget is spent, the mission is over
+        "Retract:S Perceive:S MissionOver:S -> S",
+    ]
+
+
+def test_methods_without_push_have_no_push_branch():
+    root = create_mission_tree(Leaves({"MissionOver": [F], "SelectPrehensile": [F]}), push=False)
+    assert "SelectPush" not in [n.name for n in root.iterate()]
+    assert run_ticks(root, 1) == ["Retract:S Perceive:S MissionOver:F Propose:S SelectPrehensile:F GiveUp:S -> S"]
+
+
+def test_leaf_factory_must_name_leaves_right():
+    class Wrong:
+        def make(self, name):
+            return py_trees.behaviours.Success(name="Oops")
+
+    with pytest.raises(ValueError, match="made 'Oops' for 'Retract'"):
+        create_mission_tree(Wrong())
