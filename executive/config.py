@@ -224,6 +224,10 @@ class PgsConfig:
     sim: SimConfig
     planning: PlanningConfig
     limits: LimitsConfig
+    # --- scene ---
+    scene: SceneConfig
+    sensor: SensorConfig
+    # --- end scene ---
 
 
 # ------------------------------------------------------------------------------------------------
@@ -350,3 +354,94 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
 
 def dump_config(cfg: PgsConfig) -> str:
     return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None, width=110)
+
+
+# --- scene ---
+@dataclass(frozen=True)
+class FamilyWeightsConfig:
+    """Relative frequency [-] of each object-library family in random scenes (0 leaves it out)."""
+
+    small_thin: float
+    wide_flat: float
+    porous: float
+    medium: float
+    heavy: float
+
+    def __post_init__(self):
+        values = [getattr(self, f.name) for f in dataclasses.fields(self)]
+        for f, v in zip(dataclasses.fields(self), values):
+            _check(0.0 <= v <= 100.0, f.name, f"must be in [0, 100], got {v}")
+        _check(sum(values) > 0.0, "small_thin", "at least one family weight must be positive")
+
+
+@dataclass(frozen=True)
+class SettleConfig:
+    """Dropping a scene in MuJoCo until it is at rest (free bodies only; the arms hold home)."""
+
+    timestep: float  # [s] physics step while settling (the world's own step is restored afterwards)
+    min_time: float  # [s] simulated before rest is tested
+    max_time: float  # [s] simulated at most per round
+    rest_speed: float  # [m/s] every object slower than this (linear) ...
+    rest_angular_speed: float  # [rad/s] ... and than this (angular) ...
+    rest_time: float  # [s] ... for this long counts as at rest
+    redrop_rounds: int  # times an object that fell off the table is dropped again at a free spot
+
+    def __post_init__(self):
+        _check(1e-4 <= self.timestep <= 0.01, "timestep", f"must be in [1e-4, 0.01] s, got {self.timestep}")
+        _check(0.0 <= self.min_time <= self.max_time, "min_time", "must be in [0, max_time] s")
+        _check(0.05 <= self.max_time <= 30.0, "max_time", f"must be in [0.05, 30] s, got {self.max_time}")
+        _check(0.0 < self.rest_speed <= 0.5, "rest_speed", f"must be in (0, 0.5] m/s, got {self.rest_speed}")
+        _check(0.0 < self.rest_angular_speed <= 10.0, "rest_angular_speed", f"must be in (0, 10] rad/s, got {self.rest_angular_speed}")
+        _check(0.0 <= self.rest_time <= 5.0, "rest_time", f"must be in [0, 5] s, got {self.rest_time}")
+        _check(0 <= self.redrop_rounds <= 20, "redrop_rounds", f"must be in [0, 20], got {self.redrop_rounds}")
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Random cluttered scenes (``robot.scene.random_scene``) and scene loading.
+
+    Object centres are sampled over the table but only where an arm can act: within ``reach_radius``
+    [m] of either shoulder (world xy of the shoulder axes; the envelope of the reach analysis, see
+    ``benchmarks/results/reach_analysis.json`` and ``docs/reach_map.png``).
+    """
+
+    objects: int  # default number of objects in a random scene
+    family_weights: FamilyWeightsConfig
+    shoulder_left_xy: tuple[float, float]  # [m] world xy of the left shoulder (joint 1 axis)
+    shoulder_right_xy: tuple[float, float]  # [m]
+    reach_radius: float  # [m] object centres lie within this of at least one shoulder
+    edge_margin: float  # [m] least distance of an object centre from the table edge
+    cluster_probability: float  # [-] chance that an object is placed against one already placed
+    drop_clearance: float  # [m] vertical gap between an object and what lies under it when dropped
+    max_tilt: float  # [rad] random tilt of an object from its resting orientation when dropped
+    coacd_threshold: float  # [-] concavity threshold of the convex decomposition of mesh files
+    settle: SettleConfig
+
+    def __post_init__(self):
+        _check(1 <= self.objects <= 60, "objects", f"must be in [1, 60], got {self.objects}")
+        _check(0.1 <= self.reach_radius <= 1.5, "reach_radius", f"must be in [0.1, 1.5] m, got {self.reach_radius}")
+        _check(0.0 <= self.edge_margin <= 0.2, "edge_margin", f"must be in [0, 0.2] m, got {self.edge_margin}")
+        _check(0.0 <= self.cluster_probability <= 1.0, "cluster_probability", f"must be in [0, 1], got {self.cluster_probability}")
+        _check(0.0 <= self.drop_clearance <= 0.2, "drop_clearance", f"must be in [0, 0.2] m, got {self.drop_clearance}")
+        _check(0.0 <= self.max_tilt <= 1.6, "max_tilt", f"must be in [0, 1.6] rad, got {self.max_tilt}")
+        _check(0.005 <= self.coacd_threshold <= 1.0, "coacd_threshold", f"must be in [0.005, 1] , got {self.coacd_threshold}")
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """From the overhead depth image to the scene point cloud (``perception.sensor.DepthSensor``).
+
+    The camera itself (pose, resolution, field of view, range, noise) is ``world.camera``.
+    """
+
+    cloud_points: int  # points in the down-sampled cloud (farthest point sampling)
+    crop_z: tuple[float, float]  # [m] world z range kept: the table volume (table top is z = 0)
+    crop_margin: float  # [m] kept beyond the table's edges in x and y (negative: inside)
+    fps_bucket_height: int  # [-] kd-tree height of fpsample's bucket sampler (speed vs. exactness)
+
+    def __post_init__(self):
+        _check(1 <= self.cloud_points <= 1_000_000, "cloud_points", f"must be in [1, 1000000], got {self.cloud_points}")
+        _check(len(self.crop_z) == 2 and self.crop_z[0] < self.crop_z[1], "crop_z", f"needs [z_min, z_max] with z_min < z_max, got {list(self.crop_z)}")
+        _check(-0.1 <= self.crop_margin <= 0.2, "crop_margin", f"must be in [-0.1, 0.2] m, got {self.crop_margin}")
+        _check(1 <= self.fps_bucket_height <= 16, "fps_bucket_height", f"must be in [1, 16], got {self.fps_bucket_height}")
+# --- end scene ---

@@ -40,3 +40,36 @@ planning:
   planner: {name: RRTConnect, time_budget_s: 1.0, simplify_time_s: 0.05, resolution: 0.02}
 
 limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
+
+# --- scene ---
+scene:
+  objects: 14                      # default object count of a random scene (the paper: 14, 17, 20)
+  # Relative frequency of each object-library family (`pgs objects` lists them).
+  family_weights: {small_thin: 1.0, wide_flat: 1.0, porous: 0.8, medium: 1.0, heavy: 0.3}
+  # Object centres lie within reach_radius of a shoulder (joint-1 axis, yumi.yaml). From
+  # benchmarks/results/reach_analysis.json: the one-arm top-down bands end 0.49-0.54 m from the
+  # shoulder, the tilted-push strip 0.52-0.59 m; 0.55 m keeps every centre where some tool can act
+  # and leaves out the far corners.
+  shoulder_left_xy: [0.054, 0.0725]   # [m]
+  shoulder_right_xy: [0.054, -0.0725] # [m]
+  reach_radius: 0.55               # [m]
+  edge_margin: 0.03                # [m] object centre to table edge, at least
+  cluster_probability: 0.35        # [-] chance to drop an object against (or onto) one already placed
+  drop_clearance: 0.004            # [m] gap under an object when it is dropped
+  max_tilt: 0.15                   # [rad] random tilt from the resting orientation when dropped
+  coacd_threshold: 0.05            # [-] convex decomposition of `shape: mesh` files (cached)
+  settle:
+    timestep: 0.002                # [s]
+    min_time: 0.15                 # [s] simulated before rest is tested
+    max_time: 3.0                  # [s] per round
+    rest_speed: 0.01               # [m/s]
+    rest_angular_speed: 0.2        # [rad/s]
+    rest_time: 0.06                # [s] below both speeds this long = at rest
+    redrop_rounds: 3               # an object that fell off the table is dropped again (seeded)
+
+sensor:
+  cloud_points: 16384              # farthest-point down-sampling of the table-volume cloud
+  crop_z: [-0.005, 0.30]           # [m] world z kept (the table top is z = 0)
+  crop_margin: 0.0                 # [m] kept beyond the table edges in x and y
+  fps_bucket_height: 7             # fpsample bucket kd-tree height (7: fast, near-exact)
+# --- end scene ---

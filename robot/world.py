@@ -165,7 +165,7 @@ class World:
         spec: mujoco.MjSpec | None = None,
         desc: RobotDescription | None = None,
     ) -> "World":
-        """Compile the world with ``objects`` (primitive shapes) added as free bodies."""
+        """Compile the world with ``objects`` (primitives or meshes, see ``robot.objects``) added as free bodies."""
         desc = desc or description_from_config(cfg)
         spec = spec or build_world_spec(cfg, desc)
         for obj in objects:
@@ -181,8 +181,9 @@ class World:
         mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
         mujoco.mj_forward(model, data)
         records = {
-            o.name: ObjectRecord(o.name, body_name(o.name), o.porous, o.family, float(model.body(body_name(o.name)).mass[0]))
-            for o in objects
+            o.name: ObjectRecord(o.name, body_name(o.name), o.porous, o.family, float(model.body(body_name(o.name)).mass[0]),
+                                 index=i, scene_object=o)
+            for i, o in enumerate(objects)
         }
         return cls(cfg, desc, spec, model, data, records)
 

@@ -1,0 +1,45 @@
+"""Point-cloud steps after back-projection: cropping to the table volume and farthest point sampling.
+
+The scene cloud is the valid world points inside the table volume (the table's rectangle, grown by
+``sensor.crop_margin``, between the heights ``sensor.crop_z``), down-sampled to
+``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, started from the
+first point so the result is deterministic).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from executive.config import SensorConfig, TableConfig
+
+
+def table_volume_mask(xyz_world: np.ndarray, table: TableConfig, crop_z: tuple[float, float], margin: float = 0.0) -> np.ndarray:
+    """Bool mask (shape of ``xyz_world[..., 0]``) of finite points inside the table volume [m]."""
+    (x0, x1), (y0, y1) = table.x_range, table.y_range
+    x, y, z = xyz_world[..., 0], xyz_world[..., 1], xyz_world[..., 2]
+    with np.errstate(invalid="ignore"):
+        return ((x >= x0 - margin) & (x <= x1 + margin) & (y >= y0 - margin) & (y <= y1 + margin)
+                & (z >= crop_z[0]) & (z <= crop_z[1]))
+
+
+def farthest_point_indices(points: np.ndarray, n: int, bucket_height: int = 7) -> np.ndarray:
+    """Indices of ``min(n, len(points))`` points chosen by farthest point sampling (deterministic), in
+    sampling order (any prefix is itself a spread-out subset). Fewer points than ``n``: all of them."""
+    import fpsample
+
+    m = len(points)
+    if m <= n:
+        return np.arange(m)
+    pts = np.ascontiguousarray(points, dtype=np.float32)
+    idx = fpsample.bucket_fps_kdline_sampling(pts, n, h=bucket_height, start_idx=0)
+    return np.asarray(idx, dtype=np.int64)
+
+
+def scene_cloud(xyz_world: np.ndarray, valid: np.ndarray, table: TableConfig, cfg: SensorConfig) -> tuple[np.ndarray, np.ndarray]:
+    """The down-sampled cloud of an organized world XYZ image: ``points`` (N, 3) float32 [m] and
+    their ``pixels`` (N, 2) int (row, col), N <= ``cfg.cloud_points``."""
+    keep = valid & table_volume_mask(xyz_world, table, cfg.crop_z, cfg.crop_margin)
+    rows, cols = np.nonzero(keep)
+    pts = xyz_world[rows, cols]
+    idx = farthest_point_indices(pts, cfg.cloud_points, cfg.fps_bucket_height)
+    return pts[idx].astype(np.float32), np.stack([rows[idx], cols[idx]], axis=1).astype(np.int64)

@@ -1,0 +1,111 @@
+"""The overhead depth sensor: MuJoCo offscreen depth and segmentation, the noise model, back-projection
+and the scene cloud.
+
+:class:`DepthSensor` keeps one ``mujoco.Renderer`` for its lifetime (creating one costs ~0.1 s) and
+renders the ``overhead`` camera at ``world.camera.resolution``. MuJoCo's depth rendering returns the
+distance along the optical axis (camera z, linearized from the z-buffer), which is the ``depth`` of
+the contract; the tests check it against ``mj_ray`` on the same model. Depth outside
+``[camera.near, camera.far]`` (the background) is invalid.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from executive.config import PgsConfig
+from perception.camera import PinholeCamera
+from perception.capture import SEG_BACKGROUND, SEG_FIRST_OBJECT, SEG_TABLE, Capture
+from perception.cloud import scene_cloud
+from perception.noise import apply_noise
+from robot.world import OVERHEAD_CAMERA, TABLE_GEOM, World
+
+#: Geoms that count as the table in segmentation (the top and the clearing area drawn on it).
+TABLE_GEOMS = (TABLE_GEOM, "clearing_area")
+
+
+def segmentation_lut(world: World) -> np.ndarray:
+    """(ngeom + 1,) int32: instance id of each geom id (index -1 = no geom, background)."""
+    m = world.model
+    lut = np.full(m.ngeom + 1, SEG_BACKGROUND, dtype=np.int32)
+    for name in TABLE_GEOMS:
+        gid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, name)
+        if gid >= 0:
+            lut[gid] = SEG_TABLE
+    for rec in world.objects.values():
+        bid = m.body(rec.body).id
+        lut[np.flatnonzero(m.geom_bodyid == bid)] = SEG_FIRST_OBJECT + rec.index
+    return lut
+
+
+class DepthSensor:
+    """The overhead camera of ``world`` as a depth sensor (settings: ``cfg.world.camera`` and
+    ``cfg.sensor``; default ``world.cfg``). Call :meth:`close` (or use ``with``) to free the GL context."""
+
+    def __init__(self, world: World, cfg: PgsConfig | None = None):
+        self.world = world
+        self.cfg = cfg or world.cfg
+        cam = self.cfg.world.camera
+        self.width, self.height = cam.resolution
+        m = world.model
+        if m.vis.global_.offwidth < self.width or m.vis.global_.offheight < self.height:
+            raise ValueError(f"the model's offscreen buffer {m.vis.global_.offwidth}x{m.vis.global_.offheight} is smaller than "
+                             f"the camera resolution {self.width}x{self.height}")
+        self._renderer = mujoco.Renderer(m, self.height, self.width)
+        mujoco.mj_forward(m, world.data)
+        self.camera = PinholeCamera.from_mujoco(m, world.data, OVERHEAD_CAMERA, self.width, self.height)
+        # Pixel rays (z = 1 in the camera) turned into world axes: xyz_world = origin + depth * ray.
+        R = self.camera.T_world_camera[:3, :3]
+        self._rays_world = (self.camera.pixel_rays() @ R.T).astype(np.float32)
+        self._origin = self.camera.T_world_camera[:3, 3].astype(np.float32)
+        self._lut = segmentation_lut(world)
+        self._geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
+
+    def render(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ideal ``depth`` (H x W float32 [m], background at the far clip) and ``seg`` (H x W int32)
+        at the world's current state."""
+        r = self._renderer
+        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
+        r.enable_depth_rendering()
+        depth = r.render().copy()
+        r.enable_segmentation_rendering()
+        raw = r.render()
+        r.disable_segmentation_rendering()
+        ids, types = raw[..., 0], raw[..., 1]
+        seg = np.where(types == self._geom_type, self._lut[ids], SEG_BACKGROUND).astype(np.int32)
+        return depth, seg
+
+    def render_rgb(self) -> np.ndarray:
+        """(H, W, 3) uint8 colour picture from the same camera (for people; not part of a capture)."""
+        r = self._renderer
+        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
+        return r.render().copy()
+
+    def capture(self, rng: np.random.Generator | None = None, noise: bool | None = None) -> Capture:
+        """Render, add noise (``noise``: default ``world.camera.noise.enabled``; ``rng``: default seed 0),
+        back-project and build the cloud."""
+        cam = self.cfg.world.camera
+        noise = cam.noise.enabled if noise is None else bool(noise)
+        depth, seg = self.render()
+        valid = (depth >= cam.near) & (depth <= cam.far)
+        if noise:
+            depth, valid = apply_noise(depth, valid, cam.noise, rng if rng is not None else np.random.default_rng(0))
+        else:
+            depth = np.where(valid, depth, 0.0).astype(np.float32)
+        xyz_world = self._rays_world * depth[..., None] + self._origin
+        xyz_world[~valid] = np.nan
+        cloud, pixels = scene_cloud(xyz_world, valid, self.cfg.world.table, self.cfg.sensor)
+        return Capture(depth=depth, xyz_world=xyz_world, valid=valid, seg=seg, K=self.camera.K.copy(),
+                       T_world_camera=self.camera.T_world_camera.copy(), cloud=cloud, cloud_pixel=pixels,
+                       width=self.width, height=self.height, noise=noise)
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __enter__(self) -> "DepthSensor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
