@@ -54,12 +54,12 @@ scene:
   shoulder_right_xy: [0.054, -0.0725] # [m]
   reach_radius: 0.55               # [m]
   edge_margin: 0.03                # [m] object centre to table edge, at least
-  cluster_probability: 0.35        # [-] chance to drop an object against (or onto) one already placed
+  cluster_probability: 0.45        # [-] chance to drop an object against (or onto) one already placed
   drop_clearance: 0.004            # [m] gap under an object when it is dropped
   max_tilt: 0.15                   # [rad] random tilt from the resting orientation when dropped
   coacd_threshold: 0.05            # [-] convex decomposition of `shape: mesh` files (cached)
   settle:
-    timestep: 0.002                # [s]
+    timestep: 0.0015               # [s] (3 steps per contact time constant of objects, robot.objects)
     min_time: 0.15                 # [s] simulated before rest is tested
     max_time: 3.0                  # [s] per round
     rest_speed: 0.01               # [m/s]

@@ -164,6 +164,8 @@ def convex_decomposition(mesh: trimesh.Trimesh, threshold: float = 0.05,
     import coacd
 
     cache_dir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    mesh = mesh.copy()
+    mesh.merge_vertices()  # STL stores every triangle's corners apart; CoACD wants a connected surface
     v = np.ascontiguousarray(mesh.vertices, dtype=np.float64)
     f = np.ascontiguousarray(mesh.faces, dtype=np.int64)
     key = hashlib.sha256(v.tobytes() + f.tobytes() + f"{threshold:.6g}|{coacd.__version__ if hasattr(coacd, '__version__') else ''}".encode()).hexdigest()

@@ -37,6 +37,9 @@ HIDDEN_COLLISION_GROUP = 3
 #: must stay above two physics steps.
 CONTACT_SOLREF = (0.005, 1.0)
 CONTACT_SOLIMP = (0.95, 0.99, 0.001, 0.5, 2.0)
+#: Weight of the object's solref/solimp against the other geom's (MuJoCo mixes them by solmix), so
+#: an object resting on the (softer, default) table sinks as little as on another object.
+CONTACT_SOLMIX = 20.0
 
 
 def body_name(object_name: str) -> str:
@@ -125,6 +128,7 @@ def _set_contact(g: mujoco.MjsGeom, obj: SceneObject) -> None:
     g.condim = 4
     g.solref = np.array(CONTACT_SOLREF)
     g.solimp = np.array(CONTACT_SOLIMP)
+    g.solmix = CONTACT_SOLMIX
     g.group = VISIBLE_GROUP
 
 

@@ -24,6 +24,7 @@ from robot.world import World
 
 #: [s] time constant of the viscous damping of objects while settling (terminal speed g * tau).
 DAMPING_TIME = 0.15
+LINEAR_DAMPING_SCALE = 1.0
 
 
 @dataclass(frozen=True)
@@ -129,7 +130,7 @@ def _add_settling_damping(world: World, dadr: np.ndarray, tau: float) -> None:
     m = world.model
     for rec, a in zip(world.objects.values(), dadr):
         bid = m.body(rec.body).id
-        m.dof_damping[a:a + 3] = m.body_mass[bid] / tau
+        m.dof_damping[a:a + 3] = LINEAR_DAMPING_SCALE * m.body_mass[bid] / tau
         m.dof_damping[a + 3:a + 6] = m.body_inertia[bid] / tau
 
 
