@@ -2,8 +2,7 @@
 
 The scene cloud is the valid world points inside the table volume (the table's rectangle, grown by
 ``sensor.crop_margin``, between the heights ``sensor.crop_z``), down-sampled to
-``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, started from the
-first point so the result is deterministic).
+``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, deterministic).
 """
 
 from __future__ import annotations
@@ -23,8 +22,9 @@ def table_volume_mask(xyz_world: np.ndarray, table: TableConfig, crop_z: tuple[f
 
 
 def farthest_point_indices(points: np.ndarray, n: int, bucket_height: int = 7) -> np.ndarray:
-    """Indices of ``min(n, len(points))`` points chosen by farthest point sampling (deterministic), in
-    sampling order (any prefix is itself a spread-out subset). Fewer points than ``n``: all of them."""
+    """Sorted indices of ``min(n, len(points))`` points chosen by farthest point sampling (fpsample's
+    bucket sampler: deterministic, and within a percent of exact FPS's coverage). Fewer points than
+    ``n``: all of them."""
     import fpsample
 
     m = len(points)
@@ -32,7 +32,7 @@ def farthest_point_indices(points: np.ndarray, n: int, bucket_height: int = 7) -
         return np.arange(m)
     pts = np.ascontiguousarray(points, dtype=np.float32)
     idx = fpsample.bucket_fps_kdline_sampling(pts, n, h=bucket_height, start_idx=0)
-    return np.asarray(idx, dtype=np.int64)
+    return np.sort(np.asarray(idx, dtype=np.int64))
 
 
 def scene_cloud(xyz_world: np.ndarray, valid: np.ndarray, table: TableConfig, cfg: SensorConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,7 @@ from robot.transforms import make_T
 
 TILE = (300, 225)  # [px] width, height of one object's picture
 LABEL_H = 34  # [px] under each picture
-SPACING = 0.4  # [m] between objects in the sheet's world
+SPACING = 1.0  # [m] between objects in the sheet's world (each tile shows one)
 
 
 def _sheet_spec(tile: tuple[int, int]) -> mujoco.MjSpec:
