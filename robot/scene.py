@@ -9,7 +9,7 @@ MuJoCo world that holds them, settled.
 - :func:`random_scene` draws ``n`` library objects and their drop poses (``robot.placement``).
 - :func:`build_scene_world` compiles the world with the objects and, if the scene says so, settles
   them (``robot.settle``); :func:`settled_scene` reads the poses back as a scene.
-- :func:`export_scene_xml` writes a standalone ``scene.xml`` with its meshes beside it.
+- :func:`export_scene_xml` writes a standalone ``scene.xml`` with its meshes beside it (``meshes/mjcf/``).
 
 Extensions of the scene format (optional keys, all written by :func:`save_scene`): ``family`` (the
 library family), ``rgba`` (colour) and, for meshes, ``collision: coacd | hull | parts``.
@@ -32,7 +32,7 @@ from executive.config import ConfigError, PgsConfig, TableConfig, load_config
 from robot.library import draw_objects
 from robot.meshes import COLLISION_MODES, MeshError, load_mesh_file, write_obj, write_parts_obj
 from robot.objects import SHAPES, SceneObject, body_name
-from robot.placement import place_objects
+from robot.placement import local_bounds, place_objects
 from robot.settle import SettleResult, settle
 from robot.transforms import T_to_pose, pose_to_T, quat_wxyz_to_matrix
 from robot.world import World
@@ -51,6 +51,7 @@ MAX_SIZE = 1.0  # [m] any primitive dimension
 MAX_MASS = 20.0  # [kg]
 FRICTION_RANGE = (0.05, 2.0)
 MAX_HEIGHT = 1.0  # [m] an object centre above the table top
+MJCF_MESH_DIR = "meshes/mjcf"  # beside scene.xml: one OBJ per MuJoCo mesh asset
 
 
 class SceneError(ValueError):
@@ -179,16 +180,10 @@ def _object_from(entry, i: int, where: str, base_dir: Path, table: TableConfig, 
     if not _numbers(rgba, 4) or not all(0.0 <= v <= 1.0 for v in rgba):
         fail(f"bad rgba {rgba!r}: needs 4 numbers in [0, 1]")
     T = _pose_from(entry["pose"], fail)
-    (x0, x1), (y0, y1) = table.x_range, table.y_range
-    x, y, z = T[:3, 3]
-    if not (x0 <= x <= x1 and y0 <= y <= y1):
-        fail(f"off the table: centre ({x:.3f}, {y:.3f}) is outside x [{x0:.3f}, {x1:.3f}], y [{y0:.3f}, {y1:.3f}] m")
-    if not -0.001 <= z <= MAX_HEIGHT:
-        fail(f"off the table: centre height z = {z:.3f} m is outside [0, {MAX_HEIGHT}] m above the table top")
     kwargs = dict(name=name, shape=shape, T_world_object=T, mass=None if mass is None else float(mass),
                   friction=float(friction), porous=porous, family=family, rgba=tuple(float(v) for v in rgba))
     if shape != "mesh":
-        return SceneObject(size=tuple(float(v) for v in entry["size"]), **kwargs)
+        return _on_table(SceneObject(size=tuple(float(v) for v in entry["size"]), **kwargs), table, fail)
     mesh = entry["mesh"]
     if not isinstance(mesh, str) or not mesh:
         fail(f"bad mesh {mesh!r}: must be a file path (OBJ or STL) relative to the scene file")
@@ -207,8 +202,20 @@ def _object_from(entry, i: int, where: str, base_dir: Path, table: TableConfig, 
     if np.any(ext > MAX_SIZE) or np.any(ext <= 0.0):
         fail(f"bad size: mesh {mesh!r} at scale {scale} is {ext[0]:.3f} x {ext[1]:.3f} x {ext[2]:.3f} m "
              f"(each extent must be in (0, {MAX_SIZE}] m; is the file in mm? set scale: 0.001)")
-    return SceneObject(size=tuple(round(float(e), 6) for e in ext), mesh=path, scale=float(scale),
-                       collision=collision, geometry=geometry, **kwargs)
+    return _on_table(SceneObject(size=tuple(round(float(e), 6) for e in ext), mesh=path, scale=float(scale),
+                                 collision=collision, geometry=geometry, **kwargs), table, fail)
+
+
+def _on_table(obj: SceneObject, table: TableConfig, fail) -> SceneObject:
+    """``obj`` if the centre of its bounding box lies over the table and not below its top."""
+    T = obj.T_world_object
+    x, y, z = T[:3, :3] @ local_bounds(obj).mean(axis=0) + T[:3, 3]
+    (x0, x1), (y0, y1) = table.x_range, table.y_range
+    if not (x0 <= x <= x1 and y0 <= y <= y1):
+        fail(f"off the table: centre ({x:.3f}, {y:.3f}) is outside x [{x0:.3f}, {x1:.3f}], y [{y0:.3f}, {y1:.3f}] m")
+    if not -0.001 <= z <= MAX_HEIGHT:
+        fail(f"off the table: centre height z = {z:.3f} m is outside [0, {MAX_HEIGHT}] m above the table top")
+    return obj
 
 
 def scene_from_dict(data, where: str = "scene", base_dir: str | Path = ".", cfg: PgsConfig | None = None) -> Scene:
@@ -386,7 +393,7 @@ def settled_scene(world: World) -> Scene:
 
 def export_scene_xml(world: World, out_dir: str | Path) -> Path:
     """Write ``scene.xml``, a standalone MJCF of the whole world at its initial state, with each
-    object mesh as ``meshes/<mesh name>.obj`` beside it (``MjModel.from_xml_path`` loads it)."""
+    object mesh as ``meshes/mjcf/<mesh name>.obj`` beside it (``MjModel.from_xml_path`` loads it)."""
     import xml.etree.ElementTree as ET
 
     import trimesh
@@ -401,8 +408,8 @@ def export_scene_xml(world: World, out_dir: str | Path) -> Path:
         stem = mesh.name.replace("/", "_")
         v = np.asarray(mesh.uservert, float).reshape(-1, 3)
         f = np.asarray(mesh.userface, int).reshape(-1, 3)
-        write_obj([trimesh.Trimesh(v, f, process=False)], out / "meshes" / f"{stem}.obj", names=[stem])
-        files[mesh.name] = f"meshes/{stem}.obj"
+        write_obj([trimesh.Trimesh(v, f, process=False)], out / MJCF_MESH_DIR / f"{stem}.obj", names=[stem])
+        files[mesh.name] = f"{MJCF_MESH_DIR}/{stem}.obj"
     root = ET.fromstring(world.spec.to_xml())
     for el in root.iter("mesh"):
         name = el.get("name")

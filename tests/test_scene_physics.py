@@ -142,7 +142,7 @@ def test_written_scene_reads_back_the_same_poses_and_world(tmp_path, small_cfg, 
 def test_scene_xml_loads_in_a_fresh_process_with_meshes_beside_it(tmp_path, settled):
     _, world, _ = settled
     path = export_scene_xml(world, tmp_path)
-    assert list((tmp_path / "meshes").glob("*.obj"))
+    assert list((tmp_path / "meshes" / "mjcf").glob("*.obj"))
     code = (f"import mujoco, numpy as np; m = mujoco.MjModel.from_xml_path({str(path)!r}); d = mujoco.MjData(m);"
             "mujoco.mj_resetDataKeyframe(m, d, m.key('home').id); mujoco.mj_forward(m, d);"
             "print(m.nbody, m.ngeom, m.nmesh); print(' '.join(repr(float(v)) for v in d.qpos))")
