@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from executive.commands.common import UsageError
 from executive.config import ConfigError, PgsConfig, TableConfig, load_config
 from robot.library import draw_objects
 from robot.meshes import COLLISION_MODES, MeshError, load_mesh_file, write_obj, write_parts_obj
@@ -54,8 +55,11 @@ MAX_HEIGHT = 1.0  # [m] an object centre above the table top
 MJCF_MESH_DIR = "meshes/mjcf"  # beside scene.xml: one OBJ per MuJoCo mesh asset
 
 
-class SceneError(ValueError):
-    """A scene file or value is malformed; the message is one line naming the entry and the problem."""
+class SceneError(UsageError, ValueError):
+    """A scene file or value is malformed; the message is one line naming the entry and the problem.
+
+    A ValueError, and a ``UsageError`` so every ``pgs`` command that loads a scene ends with
+    ``pgs: error: <message>`` and exit status 2."""
 
 
 @dataclass(frozen=True)

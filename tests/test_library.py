@@ -101,7 +101,7 @@ def test_draws_are_seeded():
 def test_every_family_and_kind_appears_in_a_large_random_draw(cfg):
     scene = random_scene(60, np.random.default_rng(0), cfg)
     assert {o.family for o in scene.objects} == set(FAMILY_NAMES)
-    drawn = draw_objects(400, np.random.default_rng(1), {f.name: getattr(cfg.scene.family_weights, f.name)
+    drawn = draw_objects(250, np.random.default_rng(1), {f.name: getattr(cfg.scene.family_weights, f.name)
                                                           for f in dataclasses.fields(cfg.scene.family_weights)})
     assert {(x.obj.family, x.kind) for x in drawn} == {(f.name, k.name) for f in FAMILIES for k in f.kinds}
 

@@ -158,3 +158,14 @@ def test_mesh_entries_relative_to_the_file_hull_and_coacd(tmp_path, monkeypatch)
     again = load_scene(out)
     assert [o.mesh.name for o in again.objects] == ["bracket.stl", "brick.obj"]
     np.testing.assert_allclose(again.objects[0].geometry.extents, bracket_obj.geometry.extents, atol=1e-9)
+
+
+def test_scene_and_sensor_config_are_validated():
+    from executive.config import ConfigError, load_config
+
+    with pytest.raises(ConfigError, match=r"^scene\.reach_radius: must be in \[0\.1, 1\.5\] m, got 5\.0$"):
+        load_config(overrides={"scene": {"reach_radius": 5.0}})
+    with pytest.raises(ConfigError, match=r"^sensor\.crop_z: needs \[z_min, z_max\]"):
+        load_config(overrides={"sensor": {"crop_z": [0.3, 0.0]}})
+    with pytest.raises(ConfigError, match=r"^scene\.settle\.timestep: must be in"):
+        load_config(overrides={"scene": {"settle": {"timestep": 1.0}}})

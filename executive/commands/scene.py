@@ -16,24 +16,21 @@ def cmd_scene(args) -> int:
     from perception.capture import write_capture
     from perception.sensor import DepthSensor
     from PIL import Image
-    from robot.scene import (SceneError, compile_scene_world, export_scene_xml, load_scene, random_scene, save_scene,
-                             settle_world, settled_scene)
+    from robot.scene import (compile_scene_world, export_scene_xml, load_scene, random_scene, save_scene, settle_world,
+                             settled_scene)
 
     cfg = config_from_args(args)
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
-    try:
-        if args.scene is not None:
-            scene = load_scene(args.scene, cfg)
-            if args.objects is not None and args.objects != len(scene.objects):
-                print(f"pgs: note: --objects {args.objects} ignored: {args.scene} holds {len(scene.objects)} objects", file=sys.stderr)
-        else:
-            n = cfg.scene.objects if args.objects is None else args.objects
-            if not 1 <= n <= 60:
-                raise UsageError(f"--objects {n}: must be in [1, 60]")
-            scene = random_scene(n, rng, cfg)
-    except SceneError as e:
-        raise UsageError(str(e)) from None
+    if args.scene is not None:  # a bad file raises SceneError, a UsageError: one line, exit 2
+        scene = load_scene(args.scene, cfg)
+        if args.objects is not None and args.objects != len(scene.objects):
+            print(f"pgs: note: --objects {args.objects} ignored: {args.scene} holds {len(scene.objects)} objects", file=sys.stderr)
+    else:
+        n = cfg.scene.objects if args.objects is None else args.objects
+        if not 1 <= n <= 60:
+            raise UsageError(f"--objects {n}: must be in [1, 60]")
+        scene = random_scene(n, rng, cfg)
     t1 = time.perf_counter()
     world = compile_scene_world(cfg, scene)
     t2 = time.perf_counter()
