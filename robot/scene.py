@@ -316,14 +316,17 @@ def save_scene(scene: Scene, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     mesh_paths = {}
+    objects = []
     for o in scene.objects:
+        objects.append(o)
         if o.shape != "mesh":
             continue
         if o.collision == "parts" or o.mesh is None:
             if o.geometry is None:
                 raise SceneError(f"object {o.name!r}: mesh object without geometry")
             rel = f"meshes/{o.name}.obj"
-            write_parts_obj(o.geometry, path.parent / rel)
+            write_parts_obj(o.geometry, path.parent / rel)  # in metres: the file needs no scale
+            objects[-1] = replace(o, collision="parts", scale=1.0)
         else:
             rel = f"meshes/{o.name}{o.mesh.suffix.lower()}"
             dst = path.parent / rel
@@ -331,7 +334,7 @@ def save_scene(scene: Scene, path: str | Path) -> Path:
             if Path(o.mesh).resolve() != dst.resolve():
                 shutil.copyfile(o.mesh, dst)
         mesh_paths[o.name] = rel
-    data = scene_to_dict(scene, mesh_paths)
+    data = scene_to_dict(replace(scene, objects=tuple(objects)), mesh_paths)
     header = "# PGS scene (INTERFACES.md scene file): poses in world [m, rad], table top z = 0\n"
     path.write_text(header + yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=120))
     return path

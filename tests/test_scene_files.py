@@ -133,14 +133,21 @@ def test_mesh_entries_relative_to_the_file_hull_and_coacd(tmp_path, monkeypatch)
     assert bracket.is_watertight
     bracket.export(tmp_path / "objs" / "bracket.stl")
     trimesh.creation.box([20, 30, 40]).export(tmp_path / "objs" / "brick.obj")
+    from robot.meshes import write_obj
+
+    write_obj([trimesh.creation.box([30, 30, 10]), trimesh.creation.box([10, 10, 30])], tmp_path / "objs" / "tee.obj")
     data = {"objects": [
         {"name": "bracket", "shape": "mesh", "mesh": "objs/bracket.stl", "scale": 0.001,
          "pose": {"xyz": [0.3, 0.0, 0.0]}},
         {"name": "brick", "shape": "mesh", "mesh": "objs/brick.obj", "scale": 0.001, "collision": "hull",
          "pose": {"xyz": [0.4, 0.2, 0.02]}},
+        {"name": "tee", "shape": "mesh", "mesh": "objs/tee.obj", "scale": 0.001, "collision": "parts",
+         "pose": {"xyz": [0.4, -0.2, 0.02]}},
     ]}
     scene = load_scene(write(tmp_path, data))
-    bracket_obj, brick = scene.objects
+    bracket_obj, brick, tee = scene.objects
+    assert len(tee.geometry.parts) == 2 and tee.geometry.parts_are_surface
+    np.testing.assert_allclose(tee.size, [0.03, 0.03, 0.03], atol=1e-9)
     np.testing.assert_allclose(brick.size, [0.02, 0.03, 0.04], atol=1e-9)
     assert len(brick.geometry.parts) == 1 and not brick.geometry.parts_are_surface
     parts = bracket_obj.geometry.parts
@@ -156,8 +163,9 @@ def test_mesh_entries_relative_to_the_file_hull_and_coacd(tmp_path, monkeypatch)
     # Writing copies the files beside the new scene, and that scene loads again elsewhere.
     out = save_scene(scene, tmp_path / "copy" / "scene.yaml")
     again = load_scene(out)
-    assert [o.mesh.name for o in again.objects] == ["bracket.stl", "brick.obj"]
-    np.testing.assert_allclose(again.objects[0].geometry.extents, bracket_obj.geometry.extents, atol=1e-9)
+    assert [o.mesh.name for o in again.objects] == ["bracket.stl", "brick.obj", "tee.obj"]
+    for a, b in zip(scene.objects, again.objects):
+        np.testing.assert_allclose(b.geometry.extents, a.geometry.extents, atol=1e-9)
 
 
 def test_scene_and_sensor_config_are_validated():
