@@ -33,7 +33,9 @@ def _check(ok: bool, key: str, message: str) -> None:
 # Sections
 # ------------------------------------------------------------------------------------------------
 ToolKind = Literal["gripper", "suction"]
-BackendName = Literal["mujoco", "kinematic"]
+#: An arm backend name, validated against the registry in ``robot.backends.registry`` (which third
+#: parties may extend), so it is a plain string here.
+BackendName = str
 IKSolverName = Literal["placo", "pinocchio"]
 PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "EST", "BITstar"]
 
@@ -68,6 +70,10 @@ class RobotConfig:
     home: HomeConfig
 
     def __post_init__(self):
+        from robot.backends.registry import backend_names  # light: names only, no simulator import
+
+        names = backend_names()
+        _check(self.backend in names, "backend", f"{self.backend!r} is not valid (valid: {', '.join(names)})")
         _check(0.003 <= self.suction_cup_radius <= 0.03, "suction_cup_radius", f"must be in [0.003, 0.03] m, got {self.suction_cup_radius}")
         _check(0.0 < self.suction_hold_force <= 100.0, "suction_hold_force", f"must be in (0, 100] N, got {self.suction_hold_force}")
         _check(0.0 < self.gripper_force <= 20.0, "gripper_force", f"must be in (0, 20] N (ABB's maximum), got {self.gripper_force}")
@@ -224,6 +230,7 @@ class PgsConfig:
     sim: SimConfig
     planning: PlanningConfig
     limits: LimitsConfig
+    control: ControlConfig
 
 
 # ------------------------------------------------------------------------------------------------
@@ -350,3 +357,141 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
 
 def dump_config(cfg: PgsConfig) -> str:
     return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None, width=110)
+
+
+# --- backend ---
+@dataclass(frozen=True)
+class ServoConfig:
+    """The simulated arm controller (MuJoCo backend): joint position servos plus a model-based torque
+    feed-forward (the inverse dynamics of the reference), as an industrial controller has.
+
+    Gains per joint for the big axes (ABB 1, 2, 7, 3) and the wrist axes (4, 5, 6). ``armature`` is the
+    reflected rotor inertia [kg m^2] that keeps the stiff servos stable; ``damping`` the joint
+    friction [N m s/rad].
+    """
+
+    kp_big_nm_per_rad: float
+    kv_big_nms_per_rad: float
+    kp_wrist_nm_per_rad: float
+    kv_wrist_nms_per_rad: float
+    armature_big_kgm2: float
+    armature_wrist_kgm2: float
+    damping_nms_per_rad: float
+    feedforward: bool  # add the reference's inverse-dynamics torque and the servo's velocity term
+
+    def __post_init__(self):
+        for name in ("kp_big_nm_per_rad", "kp_wrist_nm_per_rad"):
+            v = getattr(self, name)
+            _check(1.0 <= v <= 1e5, name, f"must be in [1, 1e5] N m/rad, got {v}")
+        for name in ("kv_big_nms_per_rad", "kv_wrist_nms_per_rad"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1e4, name, f"must be in [0, 1e4] N m s/rad, got {v}")
+        for name in ("armature_big_kgm2", "armature_wrist_kgm2"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 10.0, name, f"must be in [0, 10] kg m^2, got {v}")
+        _check(0.0 <= self.damping_nms_per_rad <= 100.0, "damping_nms_per_rad",
+               f"must be in [0, 100] N m s/rad, got {self.damping_nms_per_rad}")
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """When a motion may start, counts as done, or is stopped (both backends).
+
+    A trajectory must start within ``start_tolerance_rad`` of the arm's joint positions. After its last
+    sample the motion is done once every joint is within ``settle_tolerance_rad`` of the goal and
+    slower than ``settle_speed_rad_s``; if that takes longer than ``settle_timeout_s`` it fails
+    (blocked). A joint error above ``collision_error_rad`` at any time stops the arm (ABB's motion
+    supervision: something is in the way).
+    """
+
+    start_tolerance_rad: float
+    settle_tolerance_rad: float
+    settle_speed_rad_s: float
+    settle_timeout_s: float
+    collision_error_rad: float
+
+    def __post_init__(self):
+        _check(0.0 < self.start_tolerance_rad <= 0.5, "start_tolerance_rad", f"must be in (0, 0.5] rad, got {self.start_tolerance_rad}")
+        _check(0.0 < self.settle_tolerance_rad <= 0.1, "settle_tolerance_rad", f"must be in (0, 0.1] rad, got {self.settle_tolerance_rad}")
+        _check(0.0 < self.settle_speed_rad_s <= 1.0, "settle_speed_rad_s", f"must be in (0, 1] rad/s, got {self.settle_speed_rad_s}")
+        _check(0.0 < self.settle_timeout_s <= 10.0, "settle_timeout_s", f"must be in (0, 10] s, got {self.settle_timeout_s}")
+        _check(self.settle_tolerance_rad < self.collision_error_rad <= 1.0, "collision_error_rad",
+               f"must be above settle_tolerance_rad and at most 1 rad, got {self.collision_error_rad}")
+
+
+@dataclass(frozen=True)
+class GripperControlConfig:
+    """The parallel gripper in MuJoCo and how its sensor is read.
+
+    The two fingers are coupled (one motor, as on the SmartGripper) and driven by position servos
+    whose force is limited to the commanded grip force; once the fingers are blocked by an object they
+    hold it with that force. Pad contacts: ``friction`` (sliding) [-], ``solref`` [time constant s,
+    damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``. The width sensor reads "an object
+    between the fingers" when they stopped more than ``width_tolerance_m`` wider than commanded;
+    they count as stopped below ``stall_speed_m_s``.
+    """
+
+    kp_n_per_m: float
+    kv_ns_per_m: float
+    friction: float
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+    condim: int
+    width_tolerance_m: float
+    stall_speed_m_s: float
+
+    def __post_init__(self):
+        _check(10.0 <= self.kp_n_per_m <= 1e5, "kp_n_per_m", f"must be in [10, 1e5] N/m, got {self.kp_n_per_m}")
+        _check(0.0 <= self.kv_ns_per_m <= 1e3, "kv_ns_per_m", f"must be in [0, 1e3] N s/m, got {self.kv_ns_per_m}")
+        _check(0.05 <= self.friction <= 2.0, "friction", f"must be in [0.05, 2.0], got {self.friction}")
+        _check(0.0 < self.solref[0] <= 0.1 and 0.0 < self.solref[1] <= 10.0, "solref",
+               f"needs [time constant in (0, 0.1] s, damping ratio in (0, 10]], got {list(self.solref)}")
+        d0, d1, width = self.solimp
+        _check(0.0 < d0 <= d1 < 1.0 and 0.0 < width <= 0.05, "solimp",
+               f"needs [d0, dwidth, width] with 0 < d0 <= dwidth < 1 and width in (0, 0.05] m, got {list(self.solimp)}")
+        _check(self.condim in (1, 3, 4, 6), "condim", f"must be one of 1, 3, 4, 6, got {self.condim}")
+        _check(0.0 < self.width_tolerance_m <= 0.01, "width_tolerance_m", f"must be in (0, 0.01] m, got {self.width_tolerance_m}")
+        _check(0.0 < self.stall_speed_m_s <= 0.02, "stall_speed_m_s", f"must be in (0, 0.02] m/s, got {self.stall_speed_m_s}")
+
+
+@dataclass(frozen=True)
+class SuctionControlConfig:
+    """When the suction cup seals (both backends), probed on the cup rim.
+
+    ``rim_probes`` points on a circle of ``probe_radius_fraction`` x the cup radius are cast along the
+    cup axis; a seal forms only when every probe hits the same non-porous object within ``seal_gap_m``
+    of the cup face (the lip's reach), the hit points lie within ``flatness_m`` of their best-fit plane,
+    and that plane is tilted at most ``max_tilt_rad`` from the cup face. The adhesion actuator then
+    pulls with the hold force (robot.suction_hold_force) and nothing more. Cup contacts: ``solref``,
+    ``solimp`` as for the gripper pads.
+    """
+
+    rim_probes: int
+    probe_radius_fraction: float
+    seal_gap_m: float
+    flatness_m: float
+    max_tilt_rad: float
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+
+    def __post_init__(self):
+        _check(4 <= self.rim_probes <= 128, "rim_probes", f"must be in [4, 128], got {self.rim_probes}")
+        _check(0.5 <= self.probe_radius_fraction <= 1.0, "probe_radius_fraction", f"must be in [0.5, 1], got {self.probe_radius_fraction}")
+        _check(0.0 < self.seal_gap_m <= 0.01, "seal_gap_m", f"must be in (0, 0.01] m, got {self.seal_gap_m}")
+        _check(0.0 < self.flatness_m <= 0.005, "flatness_m", f"must be in (0, 0.005] m, got {self.flatness_m}")
+        _check(0.0 <= self.max_tilt_rad <= 0.8, "max_tilt_rad", f"must be in [0, 0.8] rad, got {self.max_tilt_rad}")
+        _check(0.0 < self.solref[0] <= 0.1 and 0.0 < self.solref[1] <= 10.0, "solref",
+               f"needs [time constant in (0, 0.1] s, damping ratio in (0, 10]], got {list(self.solref)}")
+        d0, d1, width = self.solimp
+        _check(0.0 < d0 <= d1 < 1.0 and 0.0 < width <= 0.05, "solimp",
+               f"needs [d0, dwidth, width] with 0 < d0 <= dwidth < 1 and width in (0, 0.05] m, got {list(self.solimp)}")
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """The arm backends: servo gains, motion supervision, gripper and suction models."""
+
+    servo: ServoConfig
+    tracking: TrackingConfig
+    gripper: GripperControlConfig
+    suction: SuctionControlConfig

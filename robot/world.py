@@ -18,7 +18,7 @@ from executive.config import PgsConfig
 from robot.objects import ObjectRecord, SceneObject, add_object, body_name
 from robot.transforms import matrix_to_quat_wxyz, rot_z
 from robot.yumi.description import ARMS, RobotDescription, build_description
-from robot.yumi.mjcf import add_robot
+from robot.yumi.mjcf import Actuation, add_robot
 
 OVERHEAD_CAMERA = "overhead"
 VIEW_CAMERA = "view"
@@ -116,7 +116,7 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
     target.name = "clearing_target"
     target.pos = np.array([t.center[0], t.center[1], 0.1])
 
-    add_robot(spec, desc)
+    add_robot(spec, desc, Actuation.from_control(cfg.control))
     key = spec.add_key()
     key.name = "home"
     return spec

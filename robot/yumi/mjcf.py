@@ -1,9 +1,12 @@
 """Emit a :class:`~robot.yumi.description.RobotDescription` into a MuJoCo ``MjSpec``.
 
 The same links, joints, primitives and inertias as the URDF (capsules stay capsules here), plus what
-only the simulator needs: position servos on the 14 arm joints and the gripper fingers, an adhesion
-actuator on the suction cup, gravity compensation of the arm links (the YuMi controller compensates
-gravity), joint armature and damping.
+only the simulator needs (:class:`Actuation`): position servos on the 14 arm joints, force-limited
+position servos on the gripper fingers (coupled by an equality, as one motor drives both on the
+SmartGripper), an adhesion actuator on the suction cup (switched on by the backend only when a seal
+forms, see ``robot.backends.suction``), gravity compensation of the arm links (the YuMi controller
+compensates gravity), joint armature and damping, and the contact settings of the finger pads and the
+cup lip (stiff pads, multi-point convex contacts so a flat cup face rests on three or more points).
 """
 
 from __future__ import annotations
@@ -41,6 +44,49 @@ class ServoGains:
     finger_kv: float = 40.0  # [N s/m]
 
 
+@dataclass(frozen=True)
+class ContactParams:
+    """Contact settings of a tool surface: sliding ``friction`` [-], ``solref`` [time constant s,
+    damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``; ``margin`` [m] is how far away
+    contacts are generated (``gap`` = margin: they exert no force until touching, but an adhesion
+    actuator already pulls through them)."""
+
+    friction: float = 0.8
+    solref: tuple[float, float] = (0.004, 1.0)
+    solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
+    condim: int = 4
+    margin: float = 0.0
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """Everything :func:`add_robot` adds for the simulator beyond the description."""
+
+    gains: ServoGains = ServoGains()
+    pad: ContactParams = ContactParams()
+    cup: ContactParams = ContactParams(friction=1.0, margin=0.003)
+
+    @classmethod
+    def from_control(cls, control) -> "Actuation":
+        """From ``cfg.control`` (:class:`executive.config.ControlConfig`)."""
+        sv, gr, su = control.servo, control.gripper, control.suction
+        gains = ServoGains(
+            kp_big=sv.kp_big_nm_per_rad, kv_big=sv.kv_big_nms_per_rad, kp_wrist=sv.kp_wrist_nm_per_rad,
+            kv_wrist=sv.kv_wrist_nms_per_rad, armature_big=sv.armature_big_kgm2,
+            armature_wrist=sv.armature_wrist_kgm2, damping=sv.damping_nms_per_rad,
+            finger_kp=gr.kp_n_per_m, finger_kv=gr.kv_ns_per_m,
+        )
+        pad = ContactParams(gr.friction, tuple(gr.solref), tuple(gr.solimp), gr.condim, 0.0)
+        cup = ContactParams(1.0, tuple(su.solref), tuple(su.solimp), 4, su.seal_gap_m)
+        return cls(gains, pad, cup)
+
+
+def finger_ctrl_lower(gains: ServoGains, max_force: float) -> float:
+    """The finger servos' lowest set point [m]: far enough past closed (joint 0) that a finger blocked
+    anywhere in its stroke pushes with at least ``max_force``; the force limit caps it there."""
+    return -1.5 * max_force / gains.finger_kp
+
+
 def _add_geom(body: mujoco.MjsBody, shape: Shape, rgba, group: int) -> mujoco.MjsGeom:
     T = shape.T_link_shape
     g = body.add_geom()
@@ -66,8 +112,12 @@ def _add_geom(body: mujoco.MjsBody, shape: Shape, rgba, group: int) -> mujoco.Mj
     return g
 
 
-def add_robot(spec: mujoco.MjSpec, desc: RobotDescription, gains: ServoGains = ServoGains()) -> None:
+def add_robot(spec: mujoco.MjSpec, desc: RobotDescription, actuation: Actuation = Actuation()) -> None:
     """Add the robot under ``spec.worldbody`` (the URDF ``world`` link is MuJoCo's world)."""
+    gains = actuation.gains
+    # A flat face on a flat face (cup lip, finger pads) needs several contact points, not one: keep
+    # MuJoCo's multi-point convex collisions on (the default since MuJoCo 4).
+    spec.option.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_MULTICCD)
     links = {link.name: link for link in desc.links}
     massless_sites: dict[str, str] = {}
 
@@ -100,7 +150,46 @@ def add_robot(spec: mujoco.MjSpec, desc: RobotDescription, gains: ServoGains = S
 
     build(spec.worldbody, "world")
     _exclude_neighbours(spec, desc)
+    _set_tool_contacts(spec, desc, actuation)
+    _couple_fingers(spec, desc)
     _add_actuators(spec, desc, gains)
+
+
+def _set_contact(g: mujoco.MjsGeom, c: ContactParams) -> None:
+    g.friction = np.array([c.friction, 0.005, 0.0001])
+    g.solref = np.asarray(c.solref, dtype=float)
+    g.solimp = np.array([*c.solimp, 0.5, 2.0])
+    g.condim = c.condim
+    g.margin = c.margin
+    g.gap = c.margin
+
+
+def _set_tool_contacts(spec: mujoco.MjSpec, desc: RobotDescription, actuation: Actuation) -> None:
+    for tool in desc.tools.values():
+        if tool.kind == "gripper":
+            fingers = [desc.joint(j).child for j in tool.finger_joints]
+            for link in fingers:
+                for shape in desc.link(link).shapes:
+                    _set_contact(spec.geom(shape.name), actuation.pad)
+        else:
+            for shape in desc.link(tool.cup_body).shapes:
+                _set_contact(spec.geom(shape.name), actuation.cup)
+
+
+def _couple_fingers(spec: mujoco.MjSpec, desc: RobotDescription) -> None:
+    """finger_b = finger_a: one motor moves both fingers symmetrically."""
+    for tool in desc.tools.values():
+        if tool.kind != "gripper":
+            continue
+        a, b = tool.finger_joints
+        eq = spec.add_equality()
+        eq.name = f"couple_{a}"
+        eq.type = mujoco.mjtEq.mjEQ_JOINT
+        eq.name1, eq.name2 = b, a
+        data = np.zeros(len(eq.data))
+        data[1] = 1.0  # polycoef: q_b = 0 + 1 * q_a
+        eq.data = data
+        eq.solref = np.array([0.004, 1.0])
 
 
 def _exclude_neighbours(spec: mujoco.MjSpec, desc: RobotDescription) -> None:
@@ -161,7 +250,7 @@ def _add_actuators(spec: mujoco.MjSpec, desc: RobotDescription, gains: ServoGain
                 a.target = name
                 a.trntype = mujoco.mjtTrn.mjTRN_JOINT
                 a.set_to_position(kp=gains.finger_kp, kv=gains.finger_kv)
-                a.ctrlrange = np.array([joint.lower, joint.upper])
+                a.ctrlrange = np.array([finger_ctrl_lower(gains, tool.max_force), joint.upper])
                 a.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
                 a.forcerange = np.array([-tool.max_force, tool.max_force])
                 a.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
