@@ -401,7 +401,8 @@ class TrackingConfig:
     sample the motion is done once every joint is within ``settle_tolerance_rad`` of the goal and
     slower than ``settle_speed_rad_s``; if that takes longer than ``settle_timeout_s`` it fails
     (blocked). A joint error above ``collision_error_rad`` at any time stops the arm (ABB's motion
-    supervision: something is in the way).
+    supervision: something is in the way); a stopped arm backs off along its path by ``backoff_s``
+    of the path's time, so nothing stays pressed.
     """
 
     start_tolerance_rad: float
@@ -409,6 +410,7 @@ class TrackingConfig:
     settle_speed_rad_s: float
     settle_timeout_s: float
     collision_error_rad: float
+    backoff_s: float
 
     def __post_init__(self):
         _check(0.0 < self.start_tolerance_rad <= 0.5, "start_tolerance_rad", f"must be in (0, 0.5] rad, got {self.start_tolerance_rad}")
@@ -417,6 +419,7 @@ class TrackingConfig:
         _check(0.0 < self.settle_timeout_s <= 10.0, "settle_timeout_s", f"must be in (0, 10] s, got {self.settle_timeout_s}")
         _check(self.settle_tolerance_rad < self.collision_error_rad <= 1.0, "collision_error_rad",
                f"must be above settle_tolerance_rad and at most 1 rad, got {self.collision_error_rad}")
+        _check(0.0 <= self.backoff_s <= 2.0, "backoff_s", f"must be in [0, 2] s, got {self.backoff_s}")
 
 
 @dataclass(frozen=True)

@@ -50,13 +50,14 @@ control:
           damping_nms_per_rad: 0.5, feedforward: true}
   # Motion supervision (both backends): start within 0.02 rad of the arm; done when within 1 mrad
   # and below 0.02 rad/s after the last sample (at most 0.5 s later, else blocked); a joint error
-  # above 0.05 rad stops the arm.
+  # above 3 mrad (the servos track within ~0.05 mrad) means something is in the way: the arm stops
+  # and backs off along its path by 0.15 s of it.
   tracking: {start_tolerance_rad: 0.02, settle_tolerance_rad: 0.001, settle_speed_rad_s: 0.02,
-             settle_timeout_s: 0.5, collision_error_rad: 0.05}
+             settle_timeout_s: 0.5, collision_error_rad: 0.003, backoff_s: 0.15}
   # Coupled fingers, force-limited position servos; pad contacts (stiff, elliptic cones are on).
   gripper: {kp_n_per_m: 2000.0, kv_ns_per_m: 40.0, friction: 0.8, solref: [0.004, 1.0],
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002}
   # Suction seal probe on the rim: 16 rays at 0.9 x the cup radius, all on one non-porous object,
-  # within 3 mm of the cup face, planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
-  suction: {rim_probes: 16, probe_radius_fraction: 0.9, seal_gap_m: 0.003, flatness_m: 0.0005,
+  # within 1 mm of the cup face (the lip's reach), planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
+  suction: {rim_probes: 16, probe_radius_fraction: 0.9, seal_gap_m: 0.001, flatness_m: 0.0005,
             max_tilt_rad: 0.26, solref: [0.004, 1.0], solimp: [0.95, 0.99, 0.001]}

@@ -3,7 +3,8 @@
 A :class:`MotionFollower` is what both backends run per arm. It turns a
 :class:`~planning.trajectory.Trajectory` into a reference ``(q, qd, qdd)`` at the backend's clock,
 tracks the measured error, decides when the motion is done (within tolerance after the last sample)
-or failed (blocked: the error exceeded the collision threshold, or it never settled), and on
+or failed (blocked: the error exceeded the collision threshold, or it never settled; the arm then
+backs off along its path), and on
 :meth:`MotionFollower.stop` brakes to rest with a jerk-limited Ruckig profile inside the joint limits.
 """
 
@@ -179,7 +180,7 @@ class MotionFollower:
         self._tcp_err = tcp_error_m
         self._max_tcp_err = max(self._max_tcp_err, tcp_error_m)
         if err > self.tol.collision_error_rad:
-            self._fail(t, q, f"blocked: joint error {err:.3f} rad exceeded {self.tol.collision_error_rad} rad (collision?)")
+            self._fail(t, q, q_ref, f"blocked: joint error {err:.3f} rad exceeded {self.tol.collision_error_rad} rad (collision?)")
             return
         if t < self._t_end_ref - 1e-12:
             return
@@ -192,13 +193,17 @@ class MotionFollower:
             self._ref = None
             self._t_finish = t
         elif t - self._t_end_ref > self.tol.settle_timeout_s:
-            self._fail(t, q, f"did not settle: joint error {err:.4f} rad {self.tol.settle_timeout_s} s after the last sample")
+            self._fail(t, q, q_ref, f"did not settle: joint error {err:.4f} rad {self.tol.settle_timeout_s} s after the last sample")
 
-    def _fail(self, t: float, q: np.ndarray, reason: str) -> None:
+    def _fail(self, t: float, q: np.ndarray, q_ref: np.ndarray, reason: str) -> None:
+        """Stop and back off along the path by ``backoff_s`` of its time (as ABB's motion supervision
+        reverses a little after a collision), so whatever blocked the arm is not left pressed."""
+        t_rel = min(t, self._t_end_ref) - (self._t_stop if self._phase is MotionPhase.STOPPING else self._t0)
+        q_back = self._ref.sample(max(0.0, t_rel - self.tol.backoff_s))[0] if self._ref is not None else q
         self._phase = MotionPhase.FAILED
         self._reason = reason
         self._t_finish = t
-        self.hold(q)
+        self.hold(np.clip(q_back, self.limits.lower, self.limits.upper))
 
     def status(self, t: float) -> MotionStatus:
         if self._phase is MotionPhase.IDLE:

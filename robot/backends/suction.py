@@ -82,21 +82,22 @@ class SealProbe:
         hit_bodies, counts = np.unique(bodies[bodies >= 0], return_counts=True)
         if len(hit_bodies) == 0:
             return SealReading(False, 0.0, None, np.inf, np.inf, np.inf, "no surface under the cup")
-        main = int(hit_bodies[np.argmax(counts)])
-        record = self._object_of_body.get(main)
-        name = record.name if record is not None else None
-        on_main = (bodies == main) & (dist_face <= cfg.seal_gap_m)
+        on_objects = [(c, int(b)) for b, c in zip(hit_bodies, counts) if int(b) in self._object_of_body]
         gap = float(np.max(dist_face))
-        if record is None:
-            return SealReading(False, 0.0, None, gap, np.inf, np.inf,
-                               f"the cup is on {m.body(main).name}, not on an object")
+        if not on_objects:
+            where = ", ".join(sorted({m.body(int(b)).name for b in hit_bodies}))
+            return SealReading(False, 0.0, None, gap, np.inf, np.inf, f"no object under the cup (it is over {where})")
+        main = max(on_objects)[1]
+        record = self._object_of_body[main]
+        name = record.name
+        on_main = (bodies == main) & (dist_face <= cfg.seal_gap_m)
         if record.porous:
             return SealReading(False, 0.0, name, gap, np.inf, np.inf, f"{name} is porous: no vacuum can build")
         vacuum = float(np.count_nonzero(on_main)) / n
         if np.any(bodies != main):
             others = sorted({m.body(int(b)).name if b >= 0 else "nothing" for b in bodies[bodies != main]})
             return SealReading(False, vacuum, name, gap, np.inf, np.inf,
-                               f"the rim is not all on {name} (also on {', '.join(others)}): it leaks")
+                               f"the rim is not all on {name} (part is over {', '.join(others)}): it leaks")
         if gap > cfg.seal_gap_m:
             return SealReading(False, vacuum, name, gap, np.inf, np.inf,
                                f"the lip is {gap * 1000:.1f} mm from {name} (at most {cfg.seal_gap_m * 1000:.1f} mm seals)")

@@ -48,8 +48,8 @@ class ServoGains:
 class ContactParams:
     """Contact settings of a tool surface: sliding ``friction`` [-], ``solref`` [time constant s,
     damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``; ``margin`` [m] is how far away
-    contacts are generated (``gap`` = margin: they exert no force until touching, but an adhesion
-    actuator already pulls through them)."""
+    inactive contacts are generated (MuJoCo's ``gap``: they exert no force until touching, but an
+    adhesion actuator already pulls through them)."""
 
     friction: float = 0.8
     solref: tuple[float, float] = (0.004, 1.0)
@@ -155,12 +155,20 @@ def add_robot(spec: mujoco.MjSpec, desc: RobotDescription, actuation: Actuation 
     _add_actuators(spec, desc, gains)
 
 
+#: weight of a tool surface's solref/solimp when mixed with an object's: the tool's settings win,
+#: while friction stays the larger of the two (MuJoCo's rule for equal priorities)
+TOOL_SOLMIX = 1000.0
+
+
 def _set_contact(g: mujoco.MjsGeom, c: ContactParams) -> None:
+    g.solmix = TOOL_SOLMIX
     g.friction = np.array([c.friction, 0.005, 0.0001])
     g.solref = np.asarray(c.solref, dtype=float)
     g.solimp = np.array([*c.solimp, 0.5, 2.0])
     g.condim = c.condim
-    g.margin = c.margin
+    # MuJoCo 4: contacts are detected within margin + gap but take part in the solver only within
+    # margin, so the inactive band [0, gap) is what an adhesion actuator reaches through.
+    g.margin = 0.0
     g.gap = c.margin
 
 
@@ -225,8 +233,11 @@ def _add_joint(body: mujoco.MjsBody, joint: Joint, gains: ServoGains) -> None:
         j.armature = gains.armature_wrist if wrist else gains.armature_big
         j.damping = np.array([gains.damping, 0.0, 0.0])
     else:
-        j.armature = 0.001
+        j.armature = 0.01  # [kg] reflected inertia of the finger drive
         j.damping = np.array([0.5, 0.0, 0.0])
+        # The fingers' end stops must hold the grip force (MuJoCo's default limit is soft for a 8 g finger).
+        j.solref_limit = np.array([0.004, 1.0])
+        j.solimp_limit = np.array([0.95, 0.99, 0.001, 0.5, 2.0])
 
 
 def _add_actuators(spec: mujoco.MjSpec, desc: RobotDescription, gains: ServoGains) -> None:
