@@ -149,6 +149,7 @@ class MotionFollower:
         if self._phase not in (MotionPhase.RUNNING, MotionPhase.SETTLING):
             return
         q, qd, qdd = self.reference(t_now)
+        self._last_progress = 1.0 if self._duration <= 0 else min(max((t_now - self._t0) / self._duration, 0.0), 1.0)
         self._ref = _BrakeReference(q, qd, qdd, self.limits)
         self._phase = MotionPhase.STOPPING
         self._t_stop = t_now
@@ -198,6 +199,8 @@ class MotionFollower:
     def _fail(self, t: float, q: np.ndarray, q_ref: np.ndarray, reason: str) -> None:
         """Stop and back off along the path by ``backoff_s`` of its time (as ABB's motion supervision
         reverses a little after a collision), so whatever blocked the arm is not left pressed."""
+        if self._phase is not MotionPhase.STOPPING:
+            self._last_progress = 1.0 if self._duration <= 0 else min(max((t - self._t0) / self._duration, 0.0), 1.0)
         t_rel = min(t, self._t_end_ref) - (self._t_stop if self._phase is MotionPhase.STOPPING else self._t0)
         q_back = self._ref.sample(max(0.0, t_rel - self.tol.backoff_s))[0] if self._ref is not None else q
         self._phase = MotionPhase.FAILED

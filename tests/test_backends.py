@@ -1,0 +1,299 @@
+"""Arm backends: physics decides grasps and seals, the TCP tracks planned motions, backends agree.
+
+Every scene is a real MuJoCo world (World.build with SceneObjects); motions are jerk-limited Ruckig
+trajectories between PinocchioIK solutions (tests/motions.py). The tool's sensors decide success
+(read_pick), the simulator's ground truth (object poses) checks them.
+"""
+
+import numpy as np
+import pytest
+
+from executive.config import ConfigError, load_config
+from motions import line, ptp, solve, top_down
+from robot.backends.base import BackendError
+from robot.backends.kinematic_backend import KinematicBackend
+from robot.backends.mujoco_backend import MujocoBackend
+from robot.backends.outcome import read_pick
+from robot.backends.registry import UnknownBackend, backend_names, make_backend
+from robot.backends.state import MotionPhase
+from robot.objects import SceneObject
+from robot.transforms import make_T, rpy_to_matrix
+from robot.world import World
+
+BACKENDS = ["mujoco", "kinematic"]
+GRIP_XY = (0.40, -0.15)  # right arm (gripper)
+SUCK_XY = (0.40, 0.15)  # left arm (suction)
+
+
+def _box(name, size, xy, mass=None, porous=False, z=None):
+    return SceneObject(name, "box", tuple(size), make_T(None, [xy[0], xy[1], size[2] / 2 if z is None else z]),
+                       mass=mass, porous=porous)
+
+
+class Pick:
+    """Hover 10 cm above ``xyz`` (placed there), go straight down, take with the tool, lift 10 cm."""
+
+    def __init__(self, backend_name, cfg, robot_model, home_q, objects, arm, xyz):
+        self.world = World.build(cfg, objects)
+        self.backend = make_backend(backend_name, self.world, cfg)
+        self.robot, self.home, self.arm = robot_model, home_q, arm
+        self.xyz = np.asarray(xyz, dtype=float)
+        be = self.backend
+        be.set_arm(arm, solve(robot_model, arm, top_down(*(self.xyz + [0, 0, 0.10])), home_q))
+        be.run_for(0.1)
+        self.z0 = {n: T[2, 3] for n, T in be.object_poses().items()}
+
+    def move_to(self, xyz):
+        be = self.backend
+        be.start(line(self.robot, self.arm, be.q(self.arm), self.home, xyz, be.control_period_s))
+        assert be.run_until_idle(5.0)
+        return be.motion(self.arm)
+
+    def grip(self):
+        self.descent = self.move_to(self.xyz)
+        self.backend.close_gripper(self.arm)
+        assert self.backend.run_until_idle(3.0)
+        self.at_close = read_pick(self.backend.tool(self.arm))
+        return self.lift()
+
+    def suck(self):
+        self.backend.suction_on(self.arm)
+        self.descent = self.move_to(self.xyz)
+        self.backend.run_for(0.05)
+        self.at_close = read_pick(self.backend.tool(self.arm))
+        return self.lift()
+
+    def lift(self):
+        self.lifted = self.move_to(self.xyz + [0, 0, 0.10])
+        self.backend.run_for(0.3)
+        return read_pick(self.backend.tool(self.arm))
+
+    def rise(self, name):
+        """[m] how far the object rose (ground truth)."""
+        return self.backend.object_poses()[name][2, 3] - self.z0[name]
+
+
+@pytest.fixture(scope="module")
+def pick(cfg, robot_model, home_q):
+    return lambda backend, objects, arm, xyz: Pick(backend, cfg, robot_model, home_q, objects, arm, xyz)
+
+
+# ------------------------------------------------------------------------------------------------
+# Gripper
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_gripper_grasps_a_30mm_cube_and_lifts_it_10cm(pick, backend):
+    p = pick(backend, [_box("cube", (0.03, 0.03, 0.03), GRIP_XY)], "right", (*GRIP_XY, 0.025))
+    after_lift = p.grip()
+    assert p.descent.succeeded, p.descent.reason
+    assert p.at_close.held, p.at_close.reason
+    assert p.at_close.finger_width_m == pytest.approx(0.030, abs=0.0015)  # the sensor reads the cube
+    assert after_lift.held, after_lift.reason
+    assert p.rise("cube") == pytest.approx(0.10, abs=0.003)  # ground truth: it came along
+    assert p.backend.held_object("right") == "cube"
+    assert all(w.number == 0 for w in p.world.data.warning)  # the sim stepped cleanly
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_gripper_does_not_grasp_an_80mm_wide_box(pick, backend):
+    p = pick(backend, [_box("box", (0.08, 0.08, 0.03), GRIP_XY)], "right", (*GRIP_XY, 0.025))
+    after_lift = p.grip()
+    assert not p.at_close.held and not after_lift.held
+    assert after_lift.failure == "slip" and after_lift.finger_width_m < 0.002
+    assert abs(p.rise("box")) < 0.002
+    assert p.backend.held_object("right") is None
+    if backend == "mujoco":  # the fingers landed on the box: motion supervision stopped the arm
+        assert p.descent.phase is MotionPhase.FAILED and "blocked" in p.descent.reason
+
+
+def test_gripper_force_is_limited_to_the_command(cfg, robot_model, home_q):
+    world = World.build(cfg, [_box("cube", (0.03, 0.03, 0.03), GRIP_XY)])
+    be = MujocoBackend(world, cfg)
+    be.set_arm("right", solve(robot_model, "right", top_down(*GRIP_XY, 0.025), home_q))
+    be.close_gripper("right", force_n=5.0)
+    assert be.run_until_idle(3.0)
+    act = [world.model.actuator(f"servo_{j}").id for j in world.desc.tools["right"].finger_joints]
+    assert be.tool("right").gripping
+    assert np.all(np.abs(world.data.actuator_force[act]) <= 5.0 + 1e-9)
+    assert np.all(np.abs(world.data.actuator_force[act]) > 4.0)  # squeezing at the limit
+    with pytest.raises(BackendError, match=r"grip force must be in \(0, 20\] N"):
+        be.close_gripper("right", force_n=35.0)
+
+
+# ------------------------------------------------------------------------------------------------
+# Suction
+# ------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_suction_holds_the_flat_top_of_a_box_while_lifting(pick, backend):
+    p = pick(backend, [_box("box", (0.06, 0.04, 0.03), SUCK_XY)], "left", (*SUCK_XY, 0.03))
+    after_lift = p.suck()
+    assert p.at_close.held and p.at_close.vacuum == 1.0, p.at_close.reason
+    assert after_lift.held, after_lift.reason
+    assert p.rise("box") == pytest.approx(0.10, abs=0.003)
+    assert p.backend.held_object("left") == "box"
+    assert all(w.number == 0 for w in p.world.data.warning)
+    p.backend.suction_off("left")
+    p.backend.run_for(0.5)
+    assert p.rise("box") < 0.002 and not read_pick(p.backend.tool("left")).held  # released, back on the table
+
+
+NO_SEAL = {
+    "porous": ([_box("o", (0.06, 0.04, 0.03), SUCK_XY, porous=True)], 0.03, "porous"),
+    # a pen (8 mm across, narrower than the 20 mm cup) lying on the table
+    "pen": ([SceneObject("o", "cylinder", (0.004, 0.14), make_T(rpy_to_matrix([0, np.pi / 2, 0.3]), [*SUCK_XY, 0.004]))],
+            0.008, "not all on o"),
+    # the cup centred on the box's edge: half the rim is over the table
+    "box_edge": ([_box("o", (0.06, 0.04, 0.03), (SUCK_XY[0] + 0.03, SUCK_XY[1]))], 0.03, "not all on o"),
+}
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("case", list(NO_SEAL))
+def test_suction_does_not_seal(pick, backend, case):
+    objects, z, why = NO_SEAL[case]
+    p = pick(backend, objects, "left", (*SUCK_XY, z))
+    after_lift = p.suck()
+    assert p.descent.succeeded, p.descent.reason  # the cup did reach the surface
+    assert not p.at_close.held and why in p.at_close.reason
+    assert p.at_close.vacuum < 1.0
+    assert not after_lift.held and after_lift.failure == "seal"
+    assert abs(p.rise("o")) < 0.002
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_an_object_heavier_than_the_hold_force_drops(pick, backend, cfg):
+    mass = 1.5 * cfg.robot.suction_hold_force / 9.81
+    p = pick(backend, [_box("heavy", (0.06, 0.04, 0.03), SUCK_XY, mass=mass)], "left", (*SUCK_XY, 0.03))
+    after_lift = p.suck()
+    assert p.at_close.held, p.at_close.reason  # it sealed...
+    assert not after_lift.held and after_lift.failure == "seal"  # ...but the vacuum could not lift it
+    assert abs(p.rise("heavy")) < 0.002
+
+
+def test_adhesion_pulls_only_while_sealed(cfg, robot_model, home_q):
+    """The adhesion actuator is off whenever the probe finds no seal, on (at the hold force) when it does."""
+    p = Pick("mujoco", cfg, robot_model, home_q, [_box("o", (0.06, 0.04, 0.03), SUCK_XY, porous=True)], "left",
+             (*SUCK_XY, 0.03))
+    be, m, d = p.backend, p.world.model, p.world.data
+    act = m.actuator("adhesion_suction_l_cup").id
+    be.suction_on("left")
+    p.move_to(p.xyz)
+    assert d.ctrl[act] == 0.0 and d.actuator_force[act] == 0.0
+    assert m.actuator_gainprm[act, 0] == pytest.approx(cfg.robot.suction_hold_force)
+
+
+# ------------------------------------------------------------------------------------------------
+# Motion
+# ------------------------------------------------------------------------------------------------
+def _planned_motions(robot_model, home_q, cfg):
+    """Home -> above the table for both arms (full speed), then the right arm straight down 8 cm."""
+    dt = 1.0 / cfg.sim.control_rate_hz
+    q_r = solve(robot_model, "right", top_down(0.40, -0.15, 0.12), home_q)
+    q_l = solve(robot_model, "left", top_down(0.45, 0.20, 0.10, 0.5), home_q)
+    first = [ptp(robot_model, "right", cfg.robot.home.right, q_r, dt), ptp(robot_model, "left", cfg.robot.home.left, q_l, dt)]
+    down = line(robot_model, "right", q_r, home_q, [0.40, -0.15, 0.04], dt)
+    return first, down
+
+
+def _run(backend, first, down):
+    for traj in first:
+        backend.start(traj)  # both arms at once
+    assert backend.run_until_idle(5.0)
+    backend.start(down)
+    assert backend.run_until_idle(5.0)
+
+
+@pytest.fixture(scope="module")
+def motions(robot_model, home_q, cfg):
+    first, down = _planned_motions(robot_model, home_q, cfg)
+    for traj in [*first, down]:  # real trajectories within the YuMi's limits
+        lim = robot_model.limits(traj.arm)
+        assert np.all(np.abs(traj.qd) <= lim.velocity + 1e-6) and np.all(np.abs(traj.qdd) <= lim.acceleration + 1e-6)
+    return first, down
+
+
+def test_tracking_error_of_a_planned_trajectory_is_under_1mm_at_the_tcp(cfg, motions):
+    first, down = motions
+    be = MujocoBackend(World.build(cfg), cfg)
+    for traj in first:
+        be.start(traj)
+    peak_speed = max(np.max(np.abs(t.qd)) for t in first)
+    assert peak_speed > 2.0  # a fast motion, near the 3.14 rad/s joint limit
+    assert be.run_until_idle(5.0)
+    for arm in ("left", "right"):
+        st = be.motion(arm)
+        assert st.succeeded and st.max_tcp_error_m < 0.001, (arm, st)
+    be.start(down)
+    assert be.run_until_idle(5.0)
+    assert be.motion("right").max_tcp_error_m < 0.001
+
+
+def test_kinematic_and_mujoco_end_in_the_same_joint_state(cfg, motions):
+    first, down = motions
+    ends = {}
+    for name in BACKENDS:
+        be = make_backend(name, World.build(cfg), cfg)
+        _run(be, first, down)
+        ends[name] = np.concatenate([be.q("left"), be.q("right")])
+        assert be.motion("right").succeeded
+    np.testing.assert_allclose(ends["mujoco"], ends["kinematic"], atol=1e-3)
+    np.testing.assert_allclose(ends["kinematic"][7:], down.q[-1], atol=1e-9)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_start_returns_at_once_and_progress_advances_until_done(cfg, motions, backend):
+    first, _ = motions
+    be = make_backend(backend, World.build(cfg), cfg)
+    st = be.start(first[0])
+    assert st.phase is MotionPhase.RUNNING and st.progress == 0.0 and be.time_s == 0.0  # nothing stepped yet
+    seen = []
+    while be.motion("right").busy:
+        be.step()
+        seen.append(be.motion("right").progress)
+    assert seen == sorted(seen) and seen[-1] == 1.0 and be.motion("right").succeeded
+    with pytest.raises(BackendError, match="starts .* rad from arm right's joint positions"):
+        be.start(first[0])  # it starts at home, the arm is elsewhere now
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_stop_brakes_to_rest_short_of_the_goal(cfg, motions, backend):
+    first, _ = motions
+    be = make_backend(backend, World.build(cfg), cfg)
+    be.start(first[0])
+    be.run_for(0.3 * first[0].duration)
+    with pytest.raises(BackendError, match="busy"):
+        be.start(first[0])
+    be.stop("right")
+    assert be.motion("right").phase is MotionPhase.STOPPING
+    assert be.run_until_idle(2.0)
+    st = be.motion("right")
+    assert st.phase is MotionPhase.STOPPED and 0.3 <= st.progress < 1.0
+    assert np.max(np.abs(be.qd("right"))) < 0.05
+    assert np.max(np.abs(be.q("right") - first[0].q[-1])) > 0.1
+
+
+# ------------------------------------------------------------------------------------------------
+# Backend switching
+# ------------------------------------------------------------------------------------------------
+def test_backend_is_picked_by_config(tmp_path):
+    world_cfg = load_config()
+    world = World.build(world_cfg)
+    for name, cls in (("mujoco", MujocoBackend), ("kinematic", KinematicBackend)):
+        path = tmp_path / f"{name}.yaml"
+        path.write_text(f"robot: {{backend: {name}}}\n")
+        cfg = load_config(path)
+        be = make_backend(cfg.robot.backend, world, cfg)
+        assert type(be) is cls and be.name == name
+    assert backend_names() == ("mujoco", "kinematic")
+    with pytest.raises(UnknownBackend, match=r"^unknown backend 'ros' \(valid: mujoco, kinematic\)$"):
+        make_backend("ros", world)
+    with pytest.raises(ConfigError, match=r"^robot\.backend: 'ros' is not valid \(valid: mujoco, kinematic\)$"):
+        load_config(overrides={"robot": {"backend": "ros"}})
+
+
+def test_tool_commands_check_the_tool(cfg):
+    be = make_backend("kinematic", World.build(cfg), cfg)
+    with pytest.raises(BackendError, match="arm left carries a suction, not a gripper"):
+        be.close_gripper("left")
+    with pytest.raises(BackendError, match="unknown arm 'middle'"):
+        be.motion("middle")
