@@ -5,6 +5,8 @@ trajectories between PinocchioIK solutions (tests/motions.py). The tool's sensor
 (read_pick), the simulator's ground truth (object poses) checks them.
 """
 
+import time
+
 import numpy as np
 import pytest
 
@@ -219,7 +221,10 @@ def test_tracking_error_of_a_planned_trajectory_is_under_1mm_at_the_tcp(cfg, mot
         be.start(traj)
     peak_speed = max(np.max(np.abs(t.qd)) for t in first)
     assert peak_speed > 2.0  # a fast motion, near the 3.14 rad/s joint limit
+    wall = time.perf_counter()
     assert be.run_until_idle(5.0)
+    wall = time.perf_counter() - wall
+    assert be.time_s > wall  # faster than real time (about 15x here, on a loaded 2-core machine)
     for arm in ("left", "right"):
         st = be.motion(arm)
         assert st.succeeded and st.max_tcp_error_m < 0.001, (arm, st)
@@ -297,3 +302,15 @@ def test_tool_commands_check_the_tool(cfg):
         be.close_gripper("left")
     with pytest.raises(BackendError, match="unknown arm 'middle'"):
         be.motion("middle")
+
+
+@pytest.mark.parametrize("override,message", [
+    ({"suction": {"seal_gap_m": 0.5}}, "control.suction.seal_gap_m: must be in (0, 0.01] m, got 0.5"),
+    ({"gripper": {"condim": 2}}, "control.gripper.condim: must be one of 1, 3, 4, 6, got 2"),
+    ({"tracking": {"collision_error_rad": 0.0005}}, "control.tracking.collision_error_rad: must be above settle_tolerance_rad"),
+    ({"servo": {"kp_big_nm_per_rad": 0.0}}, "control.servo.kp_big_nm_per_rad: must be in [1, 1e5] N m/rad, got 0.0"),
+])
+def test_control_config_is_validated_with_one_line(override, message):
+    with pytest.raises(ConfigError) as e:
+        load_config(overrides={"control": override})
+    assert message in str(e.value) and "\n" not in str(e.value)
