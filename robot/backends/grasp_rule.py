@@ -1,10 +1,11 @@
 """Geometric rules for when a tool would hold an object (the kinematic backend's physics substitute).
 
 - Gripper (:func:`objects_between_fingers`): an object is gripped when its extent along the closing
-  axis lies between the pads and is no wider than their opening, it overlaps the pads across and
-  along the approach axis, and friction can carry it (``2 mu F >= m g``).
+  axis lies between the pads (a closing finger pushes it to the middle) and is no wider than their
+  opening, it overlaps the pads across and along the approach axis, and friction can carry it with
+  a margin for the lift's acceleration (``2 mu F >= m g (1 + LIFT_MARGIN)``).
 - Suction: the same rim probe as the MuJoCo backend (:class:`robot.backends.suction.SealProbe`), plus
-  the weight check ``m g <= hold force``.
+  the weight check ``m g (1 + LIFT_MARGIN) <= hold force``.
 
 Extents come from MuJoCo's geometry (support functions of the primitives, mesh vertices), so the
 rules see the same objects the physics does.
@@ -19,6 +20,8 @@ import mujoco
 import numpy as np
 
 GRAVITY = 9.81  # [m/s^2]
+#: extra load a held object must bear while the arm accelerates it upward [-] (0.25 g = 2.5 m/s^2)
+LIFT_MARGIN = 0.25
 #: how much an object must overlap the pads across and along the approach axis to be squeezed [m]
 MIN_PAD_OVERLAP_M = 0.003
 
@@ -68,11 +71,13 @@ def body_geoms(model: mujoco.MjModel, body: int) -> list[int]:
 
 @dataclass(frozen=True)
 class GripCandidate:
-    """An object the fingers would close on: ``width_m`` is its extent along the closing axis."""
+    """An object the fingers would close on: ``width_m`` is its extent along the closing axis,
+    ``offset_m`` how far its middle lies from the middle of the gap along that axis."""
 
     name: str
     body: int
     width_m: float
+    offset_m: float
     holds: bool  # friction can carry its weight
     reason: str
 
@@ -106,7 +111,8 @@ def objects_between_fingers(model: mujoco.MjModel, data: mujoco.MjData, T_world_
             continue
         mass = float(model.body_mass[body])
         mu = max([pad_friction] + [float(model.geom_friction[g, 0]) for g in geoms])
-        holds = 2.0 * mu * grip_force_n >= mass * GRAVITY
+        holds = 2.0 * mu * grip_force_n >= mass * GRAVITY * (1.0 + LIFT_MARGIN)
         reason = "" if holds else f"{name} ({mass:.2f} kg) is too heavy for {grip_force_n:.0f} N with friction {mu:.2f}"
-        out.append(GripCandidate(name, body, oy[1] - oy[0], holds, reason))
+        offset = 0.5 * (oy[0] + oy[1]) - 0.5 * (gap_lo + gap_hi)
+        out.append(GripCandidate(name, body, oy[1] - oy[0], offset, holds, reason))
     return sorted(out, key=lambda c: -c.width_m)

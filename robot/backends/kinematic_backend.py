@@ -17,7 +17,7 @@ import numpy as np
 
 from executive.config import PgsConfig
 from robot.backends.base import ArmBackend
-from robot.backends.grasp_rule import GRAVITY, body_geoms, body_support, objects_between_fingers
+from robot.backends.grasp_rule import GRAVITY, LIFT_MARGIN, body_geoms, body_support, objects_between_fingers
 from robot.backends.state import ToolState
 from robot.backends.suction import SealProbe, SealReading
 from robot.transforms import T_inv, matrix_to_quat_wxyz
@@ -197,7 +197,7 @@ class KinematicBackend(ArmBackend):
                 if c.reading.sealed and not advancing:
                     name = c.reading.object
                     body = self._object_bodies[name]
-                    if float(m.body_mass[body]) * GRAVITY <= self.desc.tools[arm].max_hold_force:
+                    if float(m.body_mass[body]) * GRAVITY * (1.0 + LIFT_MARGIN) <= self.desc.tools[arm].max_hold_force:
                         self._attach(arm, name, body)
             else:
                 c.reading = SealReading(True, 1.0, held.name, 0.0, 0.0, 0.0, "")
@@ -216,15 +216,28 @@ class KinematicBackend(ArmBackend):
             cands = objects_between_fingers(self.model, self.data, self.T_world_tcp(arm), self._pads[arm], free,
                                             f.force, self.cfg.control.gripper.friction)
             tol = self.cfg.control.gripper.width_tolerance_m
+            y = self.T_world_tcp(arm)[:3, 1]
+            for c in cands:
+                # A finger reaching an off-centre object pushes it toward the middle of the gap.
+                push = max(0.0, abs(c.offset_m) + 0.5 * c.width_m - 0.5 * new)
+                if push > 0.0 and c.width_m < new:
+                    self._shift(c.name, -np.sign(c.offset_m) * push * y)
             touched = [c for c in cands if c.width_m >= new and c.width_m > f.target + tol]
             if touched:
                 c = touched[0]
                 new = min(c.width_m, f.width)
+                self._shift(c.name, -c.offset_m * y)  # centred between the pads
                 f.gripping, f.reason = True, c.reason
                 if c.holds:
                     self._attach(arm, c.name, c.body)
         f.width = new
         self.data.qpos[self._finger_qadr[arm]] = new / 2.0
+
+    def _shift(self, name: str, dp: np.ndarray) -> None:
+        """Translate a free object by ``dp`` [m] (world)."""
+        adr = self._free_qadr[name]
+        self.data.qpos[adr:adr + 3] += dp
+        mujoco.mj_kinematics(self.model, self.data)
 
     def _carry(self) -> None:
         d = self.data
