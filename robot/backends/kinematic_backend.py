@@ -117,9 +117,9 @@ class KinematicBackend(ArmBackend):
         spec = self.tool_spec(arm)
         if spec.kind == "gripper":
             f = self._fingers[arm]
-            busy = abs(f.width - f.target) > 1e-9 and not f.gripping and self._held[arm] is None
+            busy = bool(abs(f.width - f.target) > 1e-9 and not f.gripping and self._held[arm] is None)
             detail = f.reason or (f"holding {f.width * 1000:.1f} mm wide" if f.gripping else f"at {f.width * 1000:.1f} mm")
-            return ToolState("gripper", busy=busy, finger_width_m=f.width, commanded_width_m=f.target,
+            return ToolState("gripper", busy=busy, finger_width_m=float(f.width), commanded_width_m=float(f.target),
                              force_limit_n=f.force, gripping=f.gripping, detail=detail)
         c = self._cups[arm]
         held = self._held[arm] is not None
@@ -230,7 +230,7 @@ class KinematicBackend(ArmBackend):
                 f.gripping, f.reason = True, c.reason
                 if c.holds:
                     self._attach(arm, c.name, c.body)
-        f.width = new
+        f.width = float(new)
         self.data.qpos[self._finger_qadr[arm]] = new / 2.0
 
     def _shift(self, name: str, dp: np.ndarray) -> None:
