@@ -66,6 +66,31 @@ def cast(world, origin, dirs):
     return dist, geomid
 
 
+def surface_distance_bound(world, p: np.ndarray, o: np.ndarray) -> float:
+    """An upper bound [m] on the distance from point ``p`` to the true surface: the distance to the
+    nearest surface point that MuJoCo ray casting finds on rays from the camera ``o`` through ``p``
+    and through points 0.25-0.5 mm beside it, and on rays from ``p`` along the surface normal."""
+    m, d = world.model, world.data
+    u = (p - o) / np.linalg.norm(p - o)
+    a = np.cross(u, [1.0, 0.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(u, a)
+    rays = [(o, p - o)]
+    for r in (0.25e-3, 0.5e-3):
+        for ang in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+            rays.append((o, p + r * (np.cos(ang) * a + np.sin(ang) * b) - o))
+    normal = np.zeros(3)
+    if mujoco.mj_ray(m, d, o, u, VISIBLE, 1, -1, np.zeros(1, np.int32), normal) >= 0:
+        rays += [(p, normal), (p, -normal)]
+    best = np.inf
+    for start, direction in rays:
+        direction = direction / np.linalg.norm(direction)
+        t = mujoco.mj_ray(m, d, start, direction, VISIBLE, 1, -1, np.zeros(1, np.int32), None)
+        if t >= 0:
+            best = min(best, float(np.linalg.norm(start + t * direction - p)))
+    return best
+
+
 def test_ideal_depth_lies_within_1mm_of_the_true_surface(world, ideal):
     rows, cols = np.nonzero(ideal.valid)
     assert len(rows) > 0.3 * W * H
@@ -73,17 +98,13 @@ def test_ideal_depth_lies_within_1mm_of_the_true_surface(world, ideal):
     o = ideal.T_world_camera[:3, 3]
     rng_len = np.linalg.norm(p - o, axis=1)
     dist, geomid = cast(world, o, (p - o) / rng_len[:, None])
-    assert np.all(geomid >= 0)
-    err = np.abs(dist - rng_len)  # how far the ray travels from the point to the true surface
+    # Distance from each point to the surface point its own pixel ray hits (exact for most pixels).
+    err = np.where(dist >= 0, np.abs(dist - rng_len), np.inf)
     assert np.mean(err < 1e-3) > 0.999
-    # Where the ray grazes a curved side (the renderer draws a faceted cylinder), the point is still
-    # near the surface: measure the distance along the surface normal there, by ray casting too.
+    # Where the ray grazes a curved side (the renderer draws a faceted cylinder) or runs along a thin
+    # bar's edge, bound the distance to the surface by ray casting around the point as well.
     for i in np.flatnonzero(err >= 0.5e-3):
-        normal = np.zeros(3)
-        mujoco.mj_ray(world.model, world.data, o, (p[i] - o) / rng_len[i], VISIBLE, 1, -1, np.zeros(1, np.int32), normal)
-        along_normal = [mujoco.mj_ray(world.model, world.data, p[i], s * normal, VISIBLE, 1, -1, np.zeros(1, np.int32), None)
-                        for s in (1.0, -1.0)]
-        err[i] = min([err[i]] + [a for a in along_normal if a >= 0])
+        err[i] = min(err[i], surface_distance_bound(world, p[i], o))
     assert err.max() < 1e-3, f"worst {err.max() * 1000:.2f} mm at pixel {rows[err.argmax()], cols[err.argmax()]}"
     # The check tells depth (camera z) from ray length: the two differ by centimetres off-centre.
     assert np.max(rng_len - ideal.depth[rows, cols]) > 0.02

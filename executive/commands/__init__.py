@@ -7,5 +7,6 @@ name to :data:`MODULES` (the order is the order in ``pgs --help``).
 MODULES = [
     "config",
     "model",
+    "execute",
     "scene",
 ]
