@@ -106,7 +106,8 @@ proposals:
     min_cluster_points: 8
     use_image: true                # cluster the organized XYZ image when there is one (denser than the cloud)
     image_voxel: 0.0025            # [m]
-    image_cluster_tolerance: 0.008 # [m] joins the pixel rows of steep side faces (the sensor sees them ~8 mm apart)
+    image_cluster_tolerance: 0.008 # [m]
+    side_merge_radius: 0.003       # [m] a cluster under another's rim (a steep side face seen edge-on) joins it
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12

@@ -75,8 +75,9 @@ class Observation:
 
     @classmethod
     def from_cloud_file(cls, path: str | Path) -> "Observation":
-        """From ``cloud.npz`` (key ``points``; optional ``pixels`` (N, 2) row, col), with ``camera.json``,
-        ``depth.npy`` and ``seg.npy`` of the same directory when present (``pgs scene`` output).
+        """From ``cloud.npz`` (key ``points``; optional ``pixels`` (N, 2) row, col and ``seg`` (N,) ids),
+        with ``camera.json``, ``depth.npy`` and ``seg.npy`` of the same directory when present
+        (``pgs scene`` output).
 
         Raises ``ValueError`` with one line naming the problem.
         """
@@ -100,7 +101,9 @@ class Observation:
             K, T = np.asarray(cam["K"], dtype=float), np.asarray(cam["T_world_camera"], dtype=float)
         if depth_file.exists():
             depth = np.load(depth_file)
-        if pix is not None and seg_file.exists():
+        if "seg" in data.files:  # pgs scene writes each point's id beside the points
+            seg = np.asarray(data["seg"])[finite]
+        elif pix is not None and seg_file.exists():
             seg_img = np.load(seg_file)
             seg = seg_img[pix[:, 0], pix[:, 1]]
         viewpoint = T[:3, 3].copy() if T is not None else None

@@ -195,7 +195,8 @@ class AnalyticScorer(Scorer):
                 raise ValueError("the oracle segmentation needs the simulator's ids per point (point_seg); this observation has none")
             return oracle_segmentation(obs.points, obs.point_seg, s.table_distance, s.table_fit_window)
         return euclidean_segmentation(obs.points, s.table_distance, s.table_fit_window, s.cluster_tolerance, s.min_cluster_points,
-                                      obs.xyz_image if s.use_image else None, s.image_voxel, s.image_cluster_tolerance)
+                                      obs.xyz_image if s.use_image else None, s.image_voxel, s.image_cluster_tolerance,
+                                      s.side_merge_radius)
 
     def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None) -> Proposals:
         obs = as_observation(observation)

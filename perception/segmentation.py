@@ -93,6 +93,47 @@ def _cluster(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarr
     return comp, np.bincount(comp)
 
 
+def _merge_side_fragments(vox: np.ndarray, comp: np.ndarray, radius: float, share: float = 0.8) -> np.ndarray:
+    """Join each cluster whose points mostly lie under another cluster's (within ``radius`` in x, y
+    and lower) to that cluster; components relabelled 0..k-1."""
+    comp = comp.copy()
+    for _ in range(4):  # a stack of rows joins its top one row per pass
+        pairs = cKDTree(vox[:, :2]).query_pairs(radius, output_type="ndarray")
+        if len(pairs) == 0:
+            break
+        i, j = pairs[:, 0], pairs[:, 1]
+        low = np.where(vox[i, 2] < vox[j, 2], i, j)
+        high = np.where(vox[i, 2] < vox[j, 2], j, i)
+        cross = comp[low] != comp[high]
+        low, high = low[cross], high[cross]
+        if len(low) == 0:
+            break
+        n_comp = int(comp.max()) + 1
+        sizes = np.bincount(comp, minlength=n_comp)
+        # Per (lower cluster, upper cluster): how many of the lower cluster's points lie under it.
+        key = comp[low] * n_comp + comp[high]
+        uniq_pairs = np.unique(np.column_stack([low, key]), axis=0)
+        keys, counts = np.unique(uniq_pairs[:, 1], return_counts=True)
+        c_low, c_high = keys // n_comp, keys % n_comp
+        frac = counts / sizes[c_low]
+        best = np.full(n_comp, -1)
+        best_frac = np.zeros(n_comp)
+        for a, b, f in zip(c_low, c_high, frac):
+            if f >= share and f > best_frac[a]:
+                best[a], best_frac[a] = b, f
+        if not np.any(best >= 0):
+            break
+        parent = np.arange(n_comp)
+        parent[best >= 0] = best[best >= 0]
+        for _ in range(n_comp):  # follow chains to their roots (no cycles: each joins a higher cluster)
+            nxt = parent[parent]
+            if np.array_equal(nxt, parent):
+                break
+            parent = nxt
+        _, comp = np.unique(parent[comp], return_inverse=True)
+    return comp
+
+
 def _rank_by_size(comp: np.ndarray, sizes: np.ndarray, min_points: int) -> np.ndarray:
     """Instance id per component: 0, 1, ... by decreasing size (ties: smallest member index), NOISE if small."""
     big = np.flatnonzero(sizes >= min_points)
@@ -123,6 +164,7 @@ def euclidean_segmentation(
     xyz_image: np.ndarray | None = None,
     image_voxel: float = 0.0025,
     image_cluster_tolerance: float = 0.005,
+    side_merge_radius: float = 0.003,
 ) -> Segmentation:
     """Table removal and Euclidean clustering of ``points`` (N, 3) in world [m].
 
@@ -130,7 +172,10 @@ def euclidean_segmentation(
     the clusters are found on the image's object points, voxelized to ``image_voxel``, with the
     tighter ``image_cluster_tolerance`` (the image is much denser than a 16,384-point cloud, whose
     random gaps would split thin objects such as pens and whose spacing would merge objects a few
-    millimetres apart); each cloud point then takes the cluster of its nearest image voxel.
+    millimetres apart); each cloud point then takes the cluster of its nearest image voxel. A steep
+    side face seen nearly edge-on shows as pixel rows far apart in height; a cluster lying (80 % of
+    it) within ``side_merge_radius`` in x, y under another cluster's points is that object's side and
+    joins it.
     """
     pts = np.asarray(points, dtype=float)
     on_table, n, c = table_mask(pts, table_distance, table_fit_window)
@@ -145,6 +190,7 @@ def euclidean_segmentation(
         vox = voxel_downsample(img, image_voxel)[0] if len(img) else img
         if len(vox):
             comp, _ = _cluster(vox, image_cluster_tolerance)
+            comp = _merge_side_fragments(vox, comp, side_merge_radius)
             d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel), workers=-1)
             found = np.isfinite(d)
             nearest = np.minimum(nearest, len(vox) - 1)

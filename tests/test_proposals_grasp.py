@@ -19,7 +19,7 @@ def grasps_for(cfg, obs, rng):
     p = cfg.proposals
     s = p.segmentation
     seg = euclidean_segmentation(obs.points, s.table_distance, s.table_fit_window, s.cluster_tolerance, s.min_cluster_points,
-                                 obs.xyz_image, s.image_voxel, s.image_cluster_tolerance)
+                                 obs.xyz_image, s.image_voxel, s.image_cluster_tolerance, s.side_merge_radius)
     if obs.normals is not None:
         normals = obs.normals
     else:
