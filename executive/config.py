@@ -625,6 +625,7 @@ class SegmentationConfig:
     image_voxel: float  # [m] the image's object points are voxelized to this before clustering
     image_cluster_tolerance: float  # [m] clustering distance on the voxelized image points
     side_merge_radius: float  # [m] an image cluster lying this close (in x, y) under another is its side face
+    concave_cut_deg: float  # [deg] image edges across a concave crease sharper than this are cut (180: off)
 
     def __post_init__(self):
         _check(0.0005 <= self.table_distance <= 0.02, "table_distance", f"must be in [0.0005, 0.02] m, got {self.table_distance}")
@@ -632,6 +633,7 @@ class SegmentationConfig:
         _check(0.002 <= self.cluster_tolerance <= 0.05, "cluster_tolerance", f"must be in [0.002, 0.05] m, got {self.cluster_tolerance}")
         _check(1 <= self.min_cluster_points <= 1000, "min_cluster_points", f"must be in [1, 1000], got {self.min_cluster_points}")
         _check(0.0005 <= self.image_voxel <= 0.01, "image_voxel", f"must be in [0.0005, 0.01] m, got {self.image_voxel}")
+        _check(0.0 < self.concave_cut_deg <= 180.0, "concave_cut_deg", f"must be in (0, 180] deg, got {self.concave_cut_deg}")
         _check(0.0 <= self.side_merge_radius <= 0.02, "side_merge_radius", f"must be in [0, 0.02] m, got {self.side_merge_radius}")
         _check(self.image_voxel < self.image_cluster_tolerance <= 0.05, "image_cluster_tolerance", f"must be in (image_voxel, 0.05] m, got {self.image_cluster_tolerance}")
 

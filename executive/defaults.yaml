@@ -106,8 +106,9 @@ proposals:
     min_cluster_points: 8
     use_image: true                # cluster the organized XYZ image when there is one (denser than the cloud)
     image_voxel: 0.0025            # [m]
-    image_cluster_tolerance: 0.008 # [m]
+    image_cluster_tolerance: 0.005 # [m]
     side_merge_radius: 0.003       # [m] a cluster under another's rim (a steep side face seen edge-on) joins it
+    concave_cut_deg: 180.0         # 180 = off; 20-30 cuts concave creases between touching objects (+3 of 96 objects, +100 ms)
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12

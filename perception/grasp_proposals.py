@@ -136,7 +136,7 @@ def gripper_in_collision(
     # Balls of different radii per hand: query in groups of equal opening to keep one call each.
     for r in np.unique(np.round(radius, 4)):
         sel = np.flatnonzero(np.isclose(np.round(radius, 4), r))
-        lists = tree.query_ball_point(centres[sel], float(r) + 1e-6, workers=-1)
+        lists = tree.query_ball_point(centres[sel], float(r) + 1e-6)
         lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=len(sel))
         if lens.sum() == 0:
             continue
@@ -161,7 +161,7 @@ def cloud_spacing(tree: cKDTree, points: np.ndarray) -> float:
     """Median distance [m] from ``points`` to their nearest other point of the tree's cloud."""
     if len(points) == 0 or tree.n < 2:
         return 0.0
-    d, _ = tree.query(points, k=2, workers=-1)
+    d, _ = tree.query(points, k=2)
     return float(np.median(d[:, 1]))
 
 
@@ -232,9 +232,9 @@ def propose_grasps(
     # Hand axes = the valid (sample, approach) pairs, grouped by neighbourhood size so each chunk pads
     # its neighbour lists (nearest first) only to its own largest.
     col_s, col_a = np.nonzero(a_ok)
-    counts = np.asarray(tree.query_ball_point(p_s, r_nb, return_length=True, workers=-1))
+    counts = np.asarray(tree.query_ball_point(p_s, r_nb, return_length=True))
     K = int(min(max(int(counts.max()), 1), _MAX_NEIGHBOURS))
-    dist, idx = tree.query(p_s, k=K, distance_upper_bound=r_nb, workers=-1)
+    dist, idx = tree.query(p_s, k=K, distance_upper_bound=r_nb)
     if K == 1:
         dist, idx = dist[:, None], idx[:, None]
     nb_valid = np.isfinite(dist)
@@ -301,11 +301,12 @@ class _HandSearch:
         cth, sth = self.cth, self.sth
         W, hw, t_pad, L = g.max_opening, g.pad_half_width, g.pad_thickness, g.closing_depth
         e1, e2 = orthonormal_basis(appr)  # (C, 3)
-        V = nb_pts - p[:, None, :]  # (C, K, 3)
-        u = np.einsum("ckd,cd->ck", V, e1)[:, None, :]
-        v = np.einsum("ckd,cd->ck", V, e2)[:, None, :]
-        w = np.einsum("ckd,cd->ck", V, appr)[:, None, :]  # depth along the approach from the sample
-        c3, s3 = cth[None, :, None], sth[None, :, None]
+        # The (C, R, K) arrays in float32: millimetre geometry needs no more, and it halves the traffic.
+        V = (nb_pts - p[:, None, :]).astype(np.float32)  # (C, K, 3)
+        u = np.einsum("ckd,cd->ck", V, e1.astype(np.float32))[:, None, :]
+        v = np.einsum("ckd,cd->ck", V, e2.astype(np.float32))[:, None, :]
+        w = np.einsum("ckd,cd->ck", V, appr.astype(np.float32))[:, None, :]  # depth along the approach
+        c3, s3 = cth[None, :, None].astype(np.float32), sth[None, :, None].astype(np.float32)
         x = u * c3 + v * s3  # (C, R, K)
         y = -u * s3 + v * c3
         valid = nb_valid[:, None, :] & (np.abs(x) <= hw)

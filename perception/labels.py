@@ -192,7 +192,7 @@ def grasp_labels(
         if len(mine) == 0 or len(pts_k) == 0:
             continue
         contact_tree = cKDTree(grasps.contacts[mine].reshape(-1, 3))
-        lists = contact_tree.query_ball_point(np.asarray(cloud)[pts_k], cfg.labels.label_radius, workers=-1)
+        lists = contact_tree.query_ball_point(np.asarray(cloud)[pts_k], cfg.labels.label_radius)
         for i, near in zip(pts_k, lists):
             if near:
                 cands = mine[np.asarray(near) // 2]
@@ -248,7 +248,7 @@ def suction_labels(
         pts_k = np.flatnonzero(point_object == k)
         if len(mine) == 0:
             continue
-        d, j = cKDTree(pts[mine]).query(np.asarray(cloud)[pts_k], k=1, distance_upper_bound=cfg.labels.label_radius, workers=-1)
+        d, j = cKDTree(pts[mine]).query(np.asarray(cloud)[pts_k], k=1, distance_upper_bound=cfg.labels.label_radius)
         ok = np.isfinite(d)
         out_score[pts_k[ok]] = score[mine[j[ok]]]
         out_app[pts_k[ok]] = approach[mine[j[ok]]]

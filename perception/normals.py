@@ -49,7 +49,7 @@ def estimate_normals(
         return Normals(np.zeros((0, 3)), np.zeros(0))
     tree = tree or cKDTree(pts)
     k = min(k, n)
-    dist, idx = tree.query(pts, k=k, distance_upper_bound=max_radius, workers=-1)
+    dist, idx = tree.query(pts, k=k, distance_upper_bound=max_radius)
     if k == 1:
         dist, idx = dist[:, None], idx[:, None]
     valid = np.isfinite(dist)

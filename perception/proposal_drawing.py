@@ -34,10 +34,14 @@ def draw_proposals(proposals, obs: Observation, path: str | Path, top_k: int = 1
         to_px = obs.project
         depth = np.asarray(obs.depth, dtype=float)
         valid = depth > 0
-        vmin, vmax = (np.percentile(depth[valid], [1, 99.5]) if valid.any() else (0.0, 1.0))
+        d_cloud = (np.asarray(obs.points) - np.asarray(obs.T_world_camera)[:3, 3]) @ np.asarray(obs.T_world_camera)[:3, 2]
+        vmin, vmax = (np.percentile(d_cloud, [0.5, 99.5]) if len(d_cloud) else (0.0, 1.0))
         background = np.where(valid, depth, np.nan)
-        rows, cols = np.nonzero(valid) if valid.any() else (np.array([0, depth.shape[0] - 1]), np.array([0, depth.shape[1] - 1]))
-        box = (cols.min(), cols.max() + 1, rows.max() + 1, rows.min())  # the image's valid part: x0, x1, y0 (bottom), y1
+        # Show the part of the image the cloud covers (the table), not the robot and the bins.
+        uv = obs.project(np.asarray(obs.points))
+        cols = np.clip(uv[:, 0], 0, depth.shape[1] - 1)
+        rows = np.clip(uv[:, 1], 0, depth.shape[0] - 1)
+        box = (int(cols.min()) - 5, int(cols.max()) + 6, int(rows.max()) + 6, int(rows.min()) - 5)  # x0, x1, y bottom, y top
         cmap = "gray_r"
     else:
         # A top-down height image of the cloud, 1 mm pixels, oriented as the overhead camera sees it.

@@ -196,7 +196,7 @@ class AnalyticScorer(Scorer):
             return oracle_segmentation(obs.points, obs.point_seg, s.table_distance, s.table_fit_window)
         return euclidean_segmentation(obs.points, s.table_distance, s.table_fit_window, s.cluster_tolerance, s.min_cluster_points,
                                       obs.xyz_image if s.use_image else None, s.image_voxel, s.image_cluster_tolerance,
-                                      s.side_merge_radius)
+                                      s.side_merge_radius, s.concave_cut_deg, obs.viewpoint)
 
     def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None) -> Proposals:
         obs = as_observation(observation)

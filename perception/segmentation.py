@@ -24,6 +24,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from perception.geometry import fit_table_plane, voxel_downsample
+from perception.normals import estimate_normals
 
 TABLE = -1  #: label of table (and background) points
 NOISE = -2  #: label of object points in clusters too small to be an instance
@@ -84,10 +85,22 @@ def table_mask(points: np.ndarray, distance: float, fit_window: float) -> tuple[
     return np.asarray(points) @ n - c < distance, n, c
 
 
-def _cluster(points: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
-    """Connected components of the graph joining points closer than ``tolerance``: (labels, sizes)."""
+def _cluster(points: np.ndarray, tolerance: float, normals: np.ndarray | None = None,
+             concave_deg: float = 180.0) -> tuple[np.ndarray, np.ndarray]:
+    """Connected components of the graph joining points closer than ``tolerance``: (labels, sizes).
+
+    With ``normals``, an edge is cut where the surface folds concavely by more than ``concave_deg``
+    between its ends (LCCP's convexity criterion, Stein et al. 2014: (n_i - n_j) . (x_i - x_j) < 0 is
+    concave): touching objects meet in such a crease, while an object's own faces fold convexly.
+    """
     tree = cKDTree(points)
     pairs = tree.query_pairs(tolerance, output_type="ndarray")
+    if normals is not None and len(pairs):
+        i, j = pairs[:, 0], pairs[:, 1]
+        ni, nj = normals[i], normals[j]
+        concave = np.einsum("pd,pd->p", ni - nj, points[i] - points[j]) < 0.0
+        bent = np.einsum("pd,pd->p", ni, nj) < np.cos(np.radians(concave_deg))
+        pairs = pairs[~(concave & bent)]
     graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(points), len(points)))
     _, comp = connected_components(graph, directed=False)
     return comp, np.bincount(comp)
@@ -116,13 +129,15 @@ def _merge_side_fragments(vox: np.ndarray, comp: np.ndarray, radius: float, shar
         keys, counts = np.unique(uniq_pairs[:, 1], return_counts=True)
         c_low, c_high = keys // n_comp, keys % n_comp
         frac = counts / sizes[c_low]
-        best = np.full(n_comp, -1)
-        best_frac = np.zeros(n_comp)
-        for a, b, f in zip(c_low, c_high, frac):
-            if f >= share and f > best_frac[a]:
-                best[a], best_frac[a] = b, f
-        if not np.any(best >= 0):
+        ok = frac >= share
+        if not ok.any():
             break
+        c_low, c_high, frac = c_low[ok], c_high[ok], frac[ok]
+        order = np.lexsort((-frac, c_low))  # per lower cluster, the upper one covering most of it first
+        c_low, c_high = c_low[order], c_high[order]
+        first = np.r_[True, c_low[1:] != c_low[:-1]]
+        best = np.full(n_comp, -1)
+        best[c_low[first]] = c_high[first]
         parent = np.arange(n_comp)
         parent[best >= 0] = best[best >= 0]
         for _ in range(n_comp):  # follow chains to their roots (no cycles: each joins a higher cluster)
@@ -165,6 +180,8 @@ def euclidean_segmentation(
     image_voxel: float = 0.0025,
     image_cluster_tolerance: float = 0.005,
     side_merge_radius: float = 0.003,
+    concave_cut_deg: float = 180.0,
+    viewpoint: np.ndarray | None = None,
 ) -> Segmentation:
     """Table removal and Euclidean clustering of ``points`` (N, 3) in world [m].
 
@@ -175,7 +192,8 @@ def euclidean_segmentation(
     millimetres apart); each cloud point then takes the cluster of its nearest image voxel. A steep
     side face seen nearly edge-on shows as pixel rows far apart in height; a cluster lying (80 % of
     it) within ``side_merge_radius`` in x, y under another cluster's points is that object's side and
-    joins it.
+    joins it. With ``concave_cut_deg`` < 180, image edges across a concave crease sharper than that
+    are cut (normals by PCA, turned toward ``viewpoint``), which separates many touching objects.
     """
     pts = np.asarray(points, dtype=float)
     on_table, n, c = table_mask(pts, table_distance, table_fit_window)
@@ -186,12 +204,18 @@ def euclidean_segmentation(
     if xyz_image is not None:
         img = np.asarray(xyz_image, dtype=float).reshape(-1, 3)
         img = img[np.all(np.isfinite(img), axis=1)]
+        # The cloud is cropped to the table volume; so are the image points (no robot, no bins).
+        lo, hi = pts.min(axis=0) - image_voxel, pts.max(axis=0) + image_voxel
+        img = img[np.all((img >= lo) & (img <= hi), axis=1)]
         img = img[img @ n - c >= table_distance]
         vox = voxel_downsample(img, image_voxel)[0] if len(img) else img
         if len(vox):
-            comp, _ = _cluster(vox, image_cluster_tolerance)
+            vox_n = None
+            if concave_cut_deg < 180.0:
+                vox_n = estimate_normals(vox, 12, 2.5 * image_cluster_tolerance, viewpoint).normals
+            comp, _ = _cluster(vox, image_cluster_tolerance, vox_n, concave_cut_deg)
             comp = _merge_side_fragments(vox, comp, side_merge_radius)
-            d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel), workers=-1)
+            d, nearest = cKDTree(vox).query(pts[obj], k=1, distance_upper_bound=max(cluster_tolerance, 2 * image_voxel))
             found = np.isfinite(d)
             nearest = np.minimum(nearest, len(vox) - 1)
             n_img = int(comp.max()) + 1
@@ -204,7 +228,7 @@ def euclidean_segmentation(
             # nearest instance within the cloud's clustering distance; the cloud points follow them.
             lone, named = np.flatnonzero(vox_lab < 0), np.flatnonzero(vox_lab >= 0)
             if len(lone) and len(named):
-                dl, kl = cKDTree(vox[named]).query(vox[lone], k=1, distance_upper_bound=cluster_tolerance, workers=-1)
+                dl, kl = cKDTree(vox[named]).query(vox[lone], k=1, distance_upper_bound=cluster_tolerance)
                 near = np.isfinite(dl)
                 vox_lab[lone[near]] = vox_lab[named[kl[near]]]
             point_lab = np.where(found, vox_lab[nearest], np.where(is_inst[point_comp], point_comp, -1))

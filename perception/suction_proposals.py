@@ -110,7 +110,7 @@ def project_ring_cloud(
     ring = centres[:, None, :] + radius * (np.cos(phi)[None, :, None] * e1[:, None, :] + np.sin(phi)[None, :, None] * e2[:, None, :])
     q = ring.reshape(-1, 3)
     k = min(_RAY_NEIGHBOURS, tree.n)
-    dist, idx = tree.query(q, k=k, distance_upper_bound=float(np.hypot(search_radius, max_depth)), workers=-1)
+    dist, idx = tree.query(q, k=k, distance_upper_bound=float(np.hypot(search_radius, max_depth)))
     if k == 1:
         dist, idx = dist[:, None], idx[:, None]
     ok = np.isfinite(dist)
@@ -224,7 +224,7 @@ def normal_std_scores(
     """Normal-STD baseline: ``exp(-b * s)``, ``s`` the RMS angle [rad] of the normals within the cup
     radius about their mean (same label only)."""
     k = min(max_neighbours, tree.n)
-    dist, idx = tree.query(centres, k=k, distance_upper_bound=cup_radius, workers=-1)
+    dist, idx = tree.query(centres, k=k, distance_upper_bound=cup_radius)
     if k == 1:
         dist, idx = dist[:, None], idx[:, None]
     ok = np.isfinite(dist)
@@ -268,7 +268,7 @@ def cup_in_collision(
 
     def _inside(tree_, pts_, z0, z1, radius, test):
         centre = T[:, :3, :3] @ np.array([0.0, 0.0, 0.5 * (z0 + z1)]) + T[:, :3, 3]
-        lists = tree_.query_ball_point(centre, float(np.hypot(radius, 0.5 * (z1 - z0))), workers=-1)
+        lists = tree_.query_ball_point(centre, float(np.hypot(radius, 0.5 * (z1 - z0))))
         lens = np.fromiter((len(x) for x in lists), dtype=np.int64, count=n)
         if lens.sum() == 0:
             return
@@ -356,20 +356,20 @@ def ring_projector(points, labels, tree: cKDTree, cfg: SuctionProposalConfig, xy
     Image points take the label of the nearest labelled point: of ``dense_points`` (the segmentation's
     image voxels) when given, else of the cloud within three mean point spacings.
     """
-    d_nn, _ = tree.query(points[:: max(1, len(points) // 2000)], k=2, workers=-1)
+    d_nn, _ = tree.query(points[:: max(1, len(points) // 2000)], k=2)
     spacing = float(np.mean(d_nn[:, 1])) if tree.n > 1 else 0.0
     if xyz_image is not None and K is not None and T_world_camera is not None:
         img = np.asarray(xyz_image, dtype=float)
         K, T = np.asarray(K, dtype=float), np.asarray(T_world_camera, dtype=float)
         if dense_points is not None and len(dense_points):
             ltree, lab = cKDTree(dense_points), np.asarray(dense_labels)
-            d_dense, _ = ltree.query(dense_points[:: max(1, len(dense_points) // 2000)], k=2, workers=-1)
+            d_dense, _ = ltree.query(dense_points[:: max(1, len(dense_points) // 2000)], k=2)
             reach = max(3.0 * float(np.mean(d_dense[:, 1])), 1e-3)
         else:
             ltree, lab, reach = tree, labels, max(3.0 * spacing, cfg.ring_search_radius)
 
         def label_of(X):
-            d, i = ltree.query(X, k=1, distance_upper_bound=reach, workers=-1)
+            d, i = ltree.query(X, k=1, distance_upper_bound=reach)
             return np.where(np.isfinite(d), lab[np.minimum(i, len(lab) - 1)], _NO_LABEL)
 
         return lambda c, a, cl, r, n: project_ring_image(img, K, T, label_of, c, a, cl, r, n, cfg.ring_max_depth)

@@ -50,12 +50,13 @@ def _observation_from_scene(cfg, path, seed: int):
     from perception.observation import Observation
 
     try:
-        scene = load_scene(path)
-    except (OSError, ValueError) as e:
-        raise UsageError(f"{path}: {e}") from None
+        scene = load_scene(path, cfg)
+    except (OSError, ValueError) as e:  # SceneError is a ValueError
+        raise UsageError(str(e) if str(path) in str(e) else f"{path}: {e}") from None
     rng = np.random.default_rng(seed)
     world = build_scene_world(cfg, scene, rng=rng)
-    return Observation.from_capture(DepthSensor(world, cfg).capture(rng=rng))
+    with DepthSensor(world, cfg) as sensor:
+        return Observation.from_capture(sensor.capture(rng=rng))
 
 
 def cmd_propose(args) -> int:
