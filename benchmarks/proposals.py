@@ -1,16 +1,19 @@
 """Benchmark of the analytic proposals on cluttered 16,384-point scenes (target: under 1 s a scene).
 
-Random table scenes (small boxes, wide flat boxes, standing and lying cylinders, pens) are ray cast
-by the configured overhead sensor with 0.5 mm depth noise (perception.synthetic_view); the
-:class:`~perception.scorer.AnalyticScorer` proposes grasps, suctions, instances and pushes, with the
-reach bands of CONTRACTS.md as the injected reach test (top-down: both arms |y| < 0.28 m, the left
-arm alone y in [0.28, 0.53], the right alone y in [-0.53, -0.28]; tilted push tools to |y| < 0.70;
-x < 0.50 m). Only ``score`` is
-timed (scene building and ray casting are not).
+Scenes (``--source``): ``sim``: random 20-object scenes of the object library, dropped and settled
+in MuJoCo and captured by the depth sensor with its noise model (robot.scene, perception.sensor);
+``synthetic``: random boxes, cylinders and pens ray cast by the configured camera with 0.5 mm depth
+noise (perception.synthetic_view). The :class:`~perception.scorer.AnalyticScorer` proposes grasps,
+suctions, instances and pushes, with the reach bands of CONTRACTS.md as the injected reach test
+(top-down: both arms |y| < 0.28 m, the left arm alone y in [0.28, 0.53], the right alone y in
+[-0.53, -0.28]; tilted push tools to |y| < 0.70; x in [0.15, 0.50] m). Only ``score`` is timed.
+Segmentation is scored against the simulator's masks: the share of objects that are exactly one
+instance holding no other object's points, objects split in several, and instances mixing objects.
 
-    python benchmarks/proposals.py [--scenes 10] [--objects 20] [--repeats 3] [--out benchmarks/results]
+    python benchmarks/proposals.py [--source sim] [--scenes 10] [--objects 20] [--repeats 3]
 
-Writes ``benchmarks/results/proposals.json``: per-stage median / max times [ms], counts, the machine.
+Writes ``benchmarks/results/proposals.json``: per-stage median / p90 / max times [ms], counts, the
+segmentation scores and the machine (with its load: the development machine is shared).
 """
 
 from __future__ import annotations
@@ -81,8 +84,43 @@ def random_scene(rng: np.random.Generator, n: int, table_x, table_y) -> list[tri
     return meshes
 
 
+def sim_scenes(cfg, n_scenes: int, n_objects: int, rng: np.random.Generator):
+    """Observations of settled random scenes captured by the depth sensor (needs robot.scene)."""
+    from perception.observation import Observation
+    from perception.sensor import DepthSensor
+    from robot.scene import build_scene_world, random_scene as library_scene
+
+    for _ in range(n_scenes):
+        scene = library_scene(n_objects, rng, cfg)
+        world = build_scene_world(cfg, scene, rng=rng)
+        with DepthSensor(world, cfg) as sensor:
+            cap = sensor.capture(rng=rng)
+        yield len(scene.objects), Observation.from_capture(cap)
+
+
+def synthetic_scenes(cfg, n_scenes: int, n_objects: int, rng: np.random.Generator):
+    cam, table = cfg.world.camera, cfg.world.table
+    for _ in range(n_scenes):
+        meshes = random_scene(rng, n_objects, table.x_range, table.y_range)
+        yield len(meshes), overhead_observation(meshes, cam.position, cam.fovy_deg, cam.resolution, table.x_range,
+                                                table.y_range, 16384, rng, noise=cam.noise.depth_std)
+
+
+def segmentation_scores(seg, point_seg) -> dict[str, int]:
+    """Objects exactly one pure instance, objects split, instances mixing objects (vs the oracle ids)."""
+    exact = split = 0
+    objects = np.unique(point_seg[point_seg >= 2])
+    for k in objects:
+        insts = np.unique(seg.labels[(point_seg == k) & (seg.labels >= 0)])
+        split += len(insts) > 1
+        exact += len(insts) == 1 and set(np.unique(point_seg[seg.labels == insts[0]]).tolist()) <= {1, int(k)}
+    mixed = sum(len(set(np.unique(point_seg[i.points]).tolist()) - {0, 1}) > 1 for i in seg.instances)
+    return {"objects": int(len(objects)), "exact": int(exact), "split": int(split), "mixed_instances": int(mixed)}
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--source", choices=["sim", "synthetic"], default="sim")
     ap.add_argument("--scenes", type=int, default=10)
     ap.add_argument("--objects", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=3)
@@ -90,15 +128,14 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args(argv)
     cfg = load_config()
-    cam, table = cfg.world.camera, cfg.world.table
     scorer = AnalyticScorer(cfg)
     rng = np.random.default_rng(args.seed)
+    scenes = (sim_scenes if args.source == "sim" else synthetic_scenes)(cfg, args.scenes, args.objects, rng)
     stages: dict[str, list[float]] = {}
     counts = {"points": [], "instances": [], "objects": [], "grasps": [], "suctions": [], "pushes": []}
-    for k in range(args.scenes):
-        meshes = random_scene(rng, args.objects, table.x_range, table.y_range)
-        obs = overhead_observation(meshes, cam.position, cam.fovy_deg, cam.resolution, table.x_range, table.y_range,
-                                   16384, rng, noise=cam.noise.depth_std)
+    seg_total = {"objects": 0, "exact": 0, "split": 0, "mixed_instances": 0}
+    load_start = os.getloadavg()[0]
+    for k, (n_obj, obs) in enumerate(scenes):
         for rep in range(args.repeats):
             t = time.perf_counter()
             props = scorer.score(obs, reachable=band_reach, rng=np.random.default_rng(rep))
@@ -106,28 +143,29 @@ def main(argv=None) -> int:
             for name, v in props.timings_ms.items():
                 stages.setdefault(name, []).append(v)
             stages.setdefault("wall", []).append(wall)
-        counts["points"].append(len(obs.points))
-        counts["objects"].append(len(meshes))
-        counts["instances"].append(len(props.instances))
-        counts["grasps"].append(len(props.grasps))
-        counts["suctions"].append(len(props.suctions))
-        counts["pushes"].append(len(props.pushes))
-        print(f"scene {k}: {len(meshes)} objects, {len(props.instances)} instances, {len(props.grasps)} grasps, "
+        for key, v in segmentation_scores(props.segmentation, obs.point_seg).items():
+            seg_total[key] += v
+        for key, v in (("points", len(obs.points)), ("objects", n_obj), ("instances", len(props.instances)),
+                       ("grasps", len(props.grasps)), ("suctions", len(props.suctions)), ("pushes", len(props.pushes))):
+            counts[key].append(v)
+        print(f"scene {k}: {n_obj} objects, {len(props.instances)} instances, {len(props.grasps)} grasps, "
               f"{len(props.suctions)} suctions, {len(props.pushes)} pushes, {np.median(stages['wall'][-args.repeats:]):.0f} ms")
     result = {
-        "what": "AnalyticScorer.score on ray-cast 16,384-point scenes (0.5 mm depth noise), band reach model",
-        "scenes": args.scenes, "objects_per_scene": args.objects, "repeats": args.repeats, "seed": args.seed,
+        "what": f"AnalyticScorer.score on {args.source} 16,384-point scenes, band reach model (see the script's doc)",
+        "source": args.source, "scenes": args.scenes, "objects_per_scene": args.objects, "repeats": args.repeats,
+        "seed": args.seed, "target_ms": 1000,
         "time_ms": {k: {"median": round(float(np.median(v)), 1), "p90": round(float(np.percentile(v, 90)), 1),
                         "max": round(float(np.max(v)), 1)} for k, v in stages.items()},
         "counts_mean": {k: round(float(np.mean(v)), 1) for k, v in counts.items()},
+        "segmentation": seg_total | {"exact_share": round(seg_total["exact"] / max(seg_total["objects"], 1), 3)},
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "python": platform.python_version(),
-                    "load_avg_1m_at_end": round(os.getloadavg()[0], 2),
-                    "note": "shared development machine (2 cores, other developers' jobs running): times are inflated"},
+                    "load_avg_1m": [round(load_start, 2), round(os.getloadavg()[0], 2)],
+                    "note": "shared 2-core development machine with other developers' jobs running: times are inflated"},
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    path = args.out / "proposals.json"
+    path = args.out / ("proposals.json" if args.source == "sim" else f"proposals_{args.source}.json")
     path.write_text(json.dumps(result, indent=1))
-    print(json.dumps(result["time_ms"], indent=1))
+    print(json.dumps({k: result[k] for k in ("time_ms", "segmentation", "counts_mean")}, indent=1))
     print(f"wrote {path}")
     return 0
 
