@@ -32,7 +32,7 @@ import trimesh
 from scipy.spatial import cKDTree
 
 from executive.config import ProposalsConfig
-from perception.geometry import DOWN, frames_from_axes, orthonormal_basis
+from perception.geometry import DOWN, frames_from_axes, orthonormal_basis, voxel_downsample
 from perception.grasp_proposals import GraspProposals, gripper_in_collision
 from perception.raycast import first_hits
 from perception.suction_proposals import cup_in_collision, project_ring_cloud, seal_scores
@@ -40,6 +40,8 @@ from perception.tool_geometry import GripperGeometry, SuctionGeometry
 
 #: Contacts stay at least this far [m] inside the pads' tips.
 _PAD_EDGE = 0.0005
+#: Voxel [m] of the clutter samples the housing test runs on.
+_HOUSING_VOXEL = 0.005
 
 
 @dataclass(frozen=True)
@@ -178,8 +180,12 @@ def grasp_labels(
         z = (np.einsum("nij,nkj->nki", cand.T_world_tcp[:, :3, :3], corners) + cand.T_world_tcp[:, None, :3, 3])[..., 2]
         free = np.all(z >= cfg.grasp.table_clearance - 1e-9, axis=1)
         free[free] = ~gripper_in_collision(cand.T_world_tcp[free], cand.width[free], tree, scene_pts, geom,
-                                           cfg.grasp.approach_distance, point_labels=scene_obj,
+                                           cfg.grasp.approach_distance, housing=False, point_labels=scene_obj,
                                            grasp_labels=cand.instance[free])
+        # The housing and its approach sweep on coarser samples (5 mm voxels): as precise there, far faster.
+        coarse = voxel_downsample(scene_pts, _HOUSING_VOXEL)[0]
+        free[free] = ~gripper_in_collision(cand.T_world_tcp[free], cand.width[free], cKDTree(coarse), coarse, geom,
+                                           cfg.grasp.approach_distance, fingers=False)
         grasps = cand.take(np.flatnonzero(free))
     else:
         grasps = GraspProposals.empty()

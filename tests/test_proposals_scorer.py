@@ -116,6 +116,35 @@ def test_cli_propose_rejects_a_cloud_file_without_points_and_oracle_without_ids(
     assert "oracle needs the simulator's ids" in capsys.readouterr().err
 
 
+SCENE = """objects:
+  - {name: box_1, shape: box, size: [0.08, 0.06, 0.03], pose: {xyz: [0.35, 0.05, 0.015], rpy: [0, 0, 0.3]}}
+  - {name: can_1, shape: cylinder, size: [0.018, 0.06], pose: {xyz: [0.40, -0.12, 0.03], rpy: [0, 0, 0]}}
+settle: false
+"""
+
+
+@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is None, reason="needs robot.scene and perception.sensor")
+def test_cli_propose_on_a_scene_file_end_to_end(tmp_path, capsys):
+    scene = tmp_path / "scene.yaml"
+    scene.write_text(SCENE)
+    out = tmp_path / "out"
+    assert main(["propose", "--scene", str(scene), "--out", str(out), "--reach", "none", "--segmentation", "oracle"]) == 0
+    doc = json.loads((out / "proposals.json").read_text())
+    assert [i["id"] for i in doc["instances"]] == [0, 1] and doc["segmentation"] == "oracle"
+    assert {s["object"] for s in doc["suctions"]} == {0, 1}  # the box's and the standing can's flat tops
+    assert {g["object"] for g in doc["grasps"]} == {1}  # the can (36 mm) fits the gripper; the box (60 x 80) does not
+    assert (out / "proposals.png").exists()
+
+
+def test_ik_reach_adapter_knows_each_arms_side(cfg):
+    from executive.commands.propose import ik_reachable
+
+    reach = ik_reachable(cfg)
+    T = np.tile(np.diag([1.0, -1.0, -1.0, 1.0]), (2, 1, 1))  # top-down
+    T[:, :3, 3] = [[0.40, -0.15, 0.05], [0.40, 0.50, 0.05]]
+    assert reach("right", T).tolist() == [True, False]
+
+
 @pytest.mark.skipif(importlib.util.find_spec("robot.scene") is not None, reason="the scene module exists in this build")
 def test_cli_propose_scene_without_the_scene_module_says_so(tmp_path, capsys):
     scene = tmp_path / "s.yaml"
