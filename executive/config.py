@@ -169,50 +169,160 @@ class SimConfig:
         _check(10.0 <= self.control_rate_hz <= 2000.0, "control_rate_hz", f"must be in [10, 2000] Hz, got {self.control_rate_hz}")
 
 
+RetimerName = Literal["toppra", "ruckig"]
+
+
 @dataclass(frozen=True)
 class IKConfig:
+    """Inverse kinematics per arm (``planning.ik``)."""
+
     solver: IKSolverName
-    time_budget_ms: float  # [ms] per pose, all restarts together
+    time_budget_ms: float  # [ms] per pose, all starts and tool alternatives together
     tol_position: float  # [m]
     tol_rotation: float  # [rad]
+    max_iterations: int  # [-] iterations per start
+    damping: float  # [-] Levenberg-Marquardt damping added to J^T J (pinocchio)
+    max_step: float  # [rad] largest joint step per iteration
+    library_seeds: int  # [-] nearest seed-library configurations tried after the caller's seed
+    self_collision_margin: float  # [m] placo: distance kept between links by its self-collision constraint
 
     def __post_init__(self):
         _check(0.1 <= self.time_budget_ms <= 10000.0, "time_budget_ms", f"must be in [0.1, 10000] ms, got {self.time_budget_ms}")
         _check(0.0 < self.tol_position <= 0.01, "tol_position", f"must be in (0, 0.01] m, got {self.tol_position}")
         _check(0.0 < self.tol_rotation <= 0.1, "tol_rotation", f"must be in (0, 0.1] rad, got {self.tol_rotation}")
+        _check(1 <= self.max_iterations <= 10000, "max_iterations", f"must be in [1, 10000], got {self.max_iterations}")
+        _check(0.0 < self.damping <= 1.0, "damping", f"must be in (0, 1], got {self.damping}")
+        _check(0.01 <= self.max_step <= 2.0, "max_step", f"must be in [0.01, 2] rad, got {self.max_step}")
+        _check(0 <= self.library_seeds <= 64, "library_seeds", f"must be in [0, 64], got {self.library_seeds}")
+        _check(0.0 <= self.self_collision_margin <= 0.05, "self_collision_margin", f"must be in [0, 0.05] m, got {self.self_collision_margin}")
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
+    """OMPL joint-space planning of one arm (``planning.planner``)."""
+
     name: PlannerName
     time_budget_s: float  # [s] for finding a path
     simplify_time_s: float  # [s] for shortening it
-    resolution: float  # [rad] motion-validation step in joint space
+    resolution: float  # [rad] motion-validation step in joint space (max-norm)
+    range: float  # [rad] planner extension length (0: OMPL's default)
+    direct_first: bool  # try the straight joint-space segment before calling OMPL
 
     def __post_init__(self):
         _check(0.001 <= self.time_budget_s <= 60.0, "time_budget_s", f"must be in [0.001, 60] s, got {self.time_budget_s}")
         _check(0.0 <= self.simplify_time_s <= 10.0, "simplify_time_s", f"must be in [0, 10] s, got {self.simplify_time_s}")
         _check(0.001 <= self.resolution <= 0.2, "resolution", f"must be in [0.001, 0.2] rad, got {self.resolution}")
+        _check(0.0 <= self.range <= 10.0, "range", f"must be in [0, 10] rad, got {self.range}")
+
+
+@dataclass(frozen=True)
+class CollisionConfig:
+    """The perceived collision world (``planning.collision``)."""
+
+    octree_resolution: float  # [m] leaf size of the scene octree built from the point cloud
+    table_clearance: float  # [m] cloud points below this height belong to the table box, not the octree
+    padding: float  # [m] security margin between the robot and the table, bins and scene
+    robot_filter_margin: float  # [m] cloud points this close to the robot's own shapes are dropped
+    allow_radius: float  # [m] horizontal radius around the target left out for the tool near the end of an approach
+    allow_distance: float  # [m] last part of an approach during which that neighbourhood is allowed
+    sample_pairs: int  # [-] random configurations per arm used to find never-colliding link pairs (0: keep all)
+
+    def __post_init__(self):
+        _check(0.002 <= self.octree_resolution <= 0.05, "octree_resolution", f"must be in [0.002, 0.05] m, got {self.octree_resolution}")
+        _check(0.0 <= self.table_clearance <= 0.03, "table_clearance", f"must be in [0, 0.03] m, got {self.table_clearance}")
+        _check(0.0 <= self.padding <= 0.05, "padding", f"must be in [0, 0.05] m, got {self.padding}")
+        _check(0.0 <= self.robot_filter_margin <= 0.05, "robot_filter_margin", f"must be in [0, 0.05] m, got {self.robot_filter_margin}")
+        _check(0.0 <= self.allow_radius <= 0.2, "allow_radius", f"must be in [0, 0.2] m, got {self.allow_radius}")
+        _check(0.0 <= self.allow_distance <= 0.2, "allow_distance", f"must be in [0, 0.2] m, got {self.allow_distance}")
+        _check(0 <= self.sample_pairs <= 1_000_000, "sample_pairs", f"must be in [0, 1000000], got {self.sample_pairs}")
+
+
+@dataclass(frozen=True)
+class ReachabilityConfig:
+    """The seed library and the precomputed reachability map over the table (``planning.reachability``).
+
+    The map covers the table grown by ``margin`` at ``step`` in x and y, the TCP heights ``z_levels``,
+    approach directions tilted ``tilts_deg`` from straight down at ``azimuths`` azimuths each, and
+    (gripper only) ``yaw_bins`` tool yaws over 180 deg.
+    """
+
+    library_size: int  # [-] random valid configurations per arm (IK seeds and map seeds)
+    step: float  # [m] grid step in x and y
+    margin: float  # [m] how far the map reaches beyond the table edges
+    z_levels: tuple[float, ...]  # [m] TCP heights above the table top
+    tilts_deg: tuple[float, ...]  # [deg] approach tilts from straight down
+    azimuths: int  # [-] azimuths per non-zero tilt
+    yaw_bins: int  # [-] gripper yaw bins over [0, 180) deg
+    iterations: int  # [-] batched IK iterations per seed round when building the map
+    seed_rounds: int  # [-] seed rounds (nearest library samples) per cell
+
+    def __post_init__(self):
+        _check(100 <= self.library_size <= 1_000_000, "library_size", f"must be in [100, 1000000], got {self.library_size}")
+        _check(0.005 <= self.step <= 0.2, "step", f"must be in [0.005, 0.2] m, got {self.step}")
+        _check(0.0 <= self.margin <= 0.3, "margin", f"must be in [0, 0.3] m, got {self.margin}")
+        _check(len(self.z_levels) >= 1 and all(-0.05 <= z <= 0.6 for z in self.z_levels), "z_levels", f"needs heights in [-0.05, 0.6] m, got {list(self.z_levels)}")
+        _check(len(self.tilts_deg) >= 1 and all(0.0 <= t <= 90.0 for t in self.tilts_deg), "tilts_deg", f"needs tilts in [0, 90] deg, got {list(self.tilts_deg)}")
+        _check(1 <= self.azimuths <= 64, "azimuths", f"must be in [1, 64], got {self.azimuths}")
+        _check(1 <= self.yaw_bins <= 36, "yaw_bins", f"must be in [1, 36], got {self.yaw_bins}")
+        _check(1 <= self.iterations <= 500, "iterations", f"must be in [1, 500], got {self.iterations}")
+        _check(1 <= self.seed_rounds <= 16, "seed_rounds", f"must be in [1, 16], got {self.seed_rounds}")
+
+
+@dataclass(frozen=True)
+class CartesianConfig:
+    """Straight tool lines: approach, lift and push strokes (``planning.cartesian``)."""
+
+    step: float  # [m] IK waypoint spacing along a line
+    max_joint_step: float  # [rad] largest joint change between consecutive waypoints (continuity check)
+    approach_distance: float  # [m] default pre-pose offset back along the tool z for picks
+    lift_distance: float  # [m] default lift after a pick
+
+    def __post_init__(self):
+        _check(0.001 <= self.step <= 0.05, "step", f"must be in [0.001, 0.05] m, got {self.step}")
+        _check(0.01 <= self.max_joint_step <= 1.0, "max_joint_step", f"must be in [0.01, 1] rad, got {self.max_joint_step}")
+        _check(0.0 <= self.approach_distance <= 0.3, "approach_distance", f"must be in [0, 0.3] m, got {self.approach_distance}")
+        _check(0.0 <= self.lift_distance <= 0.5, "lift_distance", f"must be in [0, 0.5] m, got {self.lift_distance}")
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    """Time parameterization (``planning.timing``)."""
+
+    retimer: RetimerName  # toppra: time-optimal along the path; ruckig: jerk-limited through waypoints at rest
+    gridpoints: int  # [-] TOPPRA grid points per path (at least)
+    limit_margin: float  # [-] fraction of each limit TOPPRA plans with (the sampled result is checked against 1.0)
+    max_deviation: float  # [rad] largest deviation of the smoothed path from the planned polyline
+
+    def __post_init__(self):
+        _check(10 <= self.gridpoints <= 5000, "gridpoints", f"must be in [10, 5000], got {self.gridpoints}")
+        _check(0.5 <= self.limit_margin <= 1.0, "limit_margin", f"must be in [0.5, 1.0], got {self.limit_margin}")
+        _check(0.0001 <= self.max_deviation <= 0.2, "max_deviation", f"must be in [0.0001, 0.2] rad, got {self.max_deviation}")
 
 
 @dataclass(frozen=True)
 class LimitsConfig:
-    """Fractions of the YuMi's joint limits that trajectories may use."""
+    """Fractions of the YuMi's joint limits that trajectories may use, and the check's tolerance."""
 
     velocity_scale: float
     acceleration_scale: float
     jerk_scale: float
+    tolerance: float  # [-] relative slack of the final limit check on sampled trajectories
 
     def __post_init__(self):
         for name in ("velocity_scale", "acceleration_scale", "jerk_scale"):
             v = getattr(self, name)
             _check(0.01 <= v <= 1.0, name, f"must be in [0.01, 1.0], got {v}")
+        _check(0.0 <= self.tolerance <= 0.1, "tolerance", f"must be in [0, 0.1], got {self.tolerance}")
 
 
 @dataclass(frozen=True)
 class PlanningConfig:
     ik: IKConfig
     planner: PlannerConfig
+    collision: CollisionConfig
+    reachability: ReachabilityConfig
+    cartesian: CartesianConfig
+    timing: TimingConfig
 
 
 @dataclass(frozen=True)

@@ -36,7 +36,50 @@ sim:
   control_rate_hz: 250.0           # [Hz]
 
 planning:
-  ik: {solver: placo, time_budget_ms: 5.0, tol_position: 0.0001, tol_rotation: 0.001}
-  planner: {name: RRTConnect, time_budget_s: 1.0, simplify_time_s: 0.05, resolution: 0.02}
+  ik:
+    solver: placo                  # placo | pinocchio
+    time_budget_ms: 5.0            # [ms] per pose: all starts and tool alternatives together
+    tol_position: 0.0001           # [m]
+    tol_rotation: 0.001            # [rad]
+    max_iterations: 60             # per start
+    damping: 0.0001                # Levenberg-Marquardt damping (pinocchio)
+    max_step: 0.5                  # [rad] per iteration
+    library_seeds: 4               # nearest seed-library configurations tried after the caller's seed
+    self_collision_margin: 0.005   # [m] placo self-collision constraint
+  planner:
+    name: RRTConnect
+    time_budget_s: 1.0             # [s] to find a path
+    simplify_time_s: 0.02          # [s] to shorten it
+    resolution: 0.02               # [rad] motion-validation step (max over joints)
+    range: 0.0                     # [rad] extension length (0: OMPL's default)
+    direct_first: true             # try the straight joint-space segment before OMPL
+  collision:
+    octree_resolution: 0.01        # [m] scene octree leaf size
+    table_clearance: 0.004         # [m] cloud points lower than this are table, covered by the table box
+    padding: 0.005                 # [m] margin to the table, bins and scene
+    robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
+    allow_radius: 0.05             # [m] target neighbourhood (horizontal radius) the tool may touch ...
+    allow_distance: 0.03           # [m] ... during the last centimetres of an approach
+    sample_pairs: 4000             # random configurations per arm to find never-colliding link pairs
+  reachability:
+    library_size: 100000           # random valid configurations per arm (IK seeds, map seeds)
+    step: 0.04                     # [m] map grid step in x and y
+    margin: 0.08                   # [m] map extends this far beyond the table edges
+    z_levels: [0.02, 0.06, 0.10, 0.15, 0.20]   # [m] TCP heights
+    tilts_deg: [0.0, 30.0, 60.0]   # [deg] approach tilt from straight down
+    azimuths: 8                    # per non-zero tilt
+    yaw_bins: 4                    # gripper yaws over 180 deg
+    iterations: 40                 # batched IK iterations per seed round
+    seed_rounds: 3                 # seed rounds per cell
+  cartesian:
+    step: 0.005                    # [m] waypoint spacing along a tool line
+    max_joint_step: 0.15           # [rad] continuity: largest joint change between waypoints
+    approach_distance: 0.06        # [m] pre-pose offset back along the tool z for picks
+    lift_distance: 0.10            # [m]
+  timing:
+    retimer: toppra                # toppra (time-optimal) | ruckig (jerk-limited, stops at waypoints)
+    gridpoints: 100                # TOPPRA grid points (at least)
+    limit_margin: 0.995            # TOPPRA plans with this fraction of each limit
+    max_deviation: 0.01            # [rad] smoothed path vs planned polyline
 
-limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
+limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0, tolerance: 0.001}

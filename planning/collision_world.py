@@ -1,0 +1,289 @@
+"""The collision world the planner sees: the robot, the table, the drop-off bins and the perceived scene.
+
+The scene comes from a world-frame point cloud (N x 3, e.g. the depth sensor's ``Capture.cloud``), never
+from the simulator's ground truth: points on the table plane belong to the table box, points on the
+robot itself are dropped, and the rest becomes a coal octree. :meth:`CollisionWorld.checker` builds an
+:class:`ArmChecker` for one moving arm: the other arm is an obstacle at whatever pose the full
+configuration gives it, link pairs that are neighbours or never collide (sampled) are left out, a held
+object moves with the tool, and during the last centimetres of an approach the tool may touch the
+target's neighbourhood (:class:`AllowedRegion`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from executive.config import PgsConfig
+from planning.collision_pairs import never_colliding_pairs
+from planning.robot_geometry import ShapeSet, add_robot_geometries, robot_shapes
+from robot.model import RobotModel
+from robot.yumi.description import Arm
+
+#: Behind the clearing area the physical table carries the robot (``robot.world.TABLE_BACK_X``).
+TABLE_BACK_X = -0.45  # [m]
+#: Drop-off bin wall thickness, as ``robot.world`` builds the bins [m].
+BIN_WALL = 0.005
+#: A held object's box is checked this much smaller than given (beyond the padding) [m].
+HELD_SHRINK = 0.002
+
+
+@dataclass(frozen=True)
+class AllowedRegion:
+    """Scene points the tool (and a held object) may touch: a vertical cylinder of ``radius`` [m] about ``center`` (world)."""
+
+    center: np.ndarray = field(repr=False)
+    radius: float
+
+    def __repr__(self) -> str:
+        c = np.round(np.asarray(self.center, float), 3).tolist()
+        return f"AllowedRegion(center={c}, radius={self.radius})"
+
+    def contains(self, points: np.ndarray) -> np.ndarray:
+        d = np.asarray(points)[:, :2] - np.asarray(self.center, float)[:2]
+        return np.einsum("ij,ij->i", d, d) <= self.radius**2
+
+
+@dataclass(frozen=True)
+class AttachedObject:
+    """An object held by ``arm``'s tool: a box of ``half_extents`` [m] placed at ``T_tcp_object``."""
+
+    arm: Arm
+    half_extents: tuple[float, float, float]
+    T_tcp_object: np.ndarray = field(repr=False)
+
+
+def static_boxes(cfg: PgsConfig) -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """``(name, centre, half extents)`` [m] of the table and the drop-off bins, as ``robot.world`` builds them."""
+    t = cfg.world.table
+    (_, x1), (y0, y1) = t.x_range, t.y_range
+    boxes = [("table", np.array([(TABLE_BACK_X + x1) / 2, (y0 + y1) / 2, -t.thickness / 2]),
+              np.array([(x1 - TABLE_BACK_X) / 2, (y1 - y0) / 2, t.thickness / 2]))]
+    d, w = cfg.world.dropoff, BIN_WALL
+    bx, by, bh = d.bin_size
+    for arm in ("left", "right"):
+        c = np.array([*getattr(d, arm), 0.0])
+        boxes.append((f"dropoff_{arm}_floor", c + [0, 0, w / 2], np.array([bx / 2 + w, by / 2 + w, w / 2])))
+        walls = [(bx / 2 + w / 2, 0, w / 2, by / 2 + w), (-bx / 2 - w / 2, 0, w / 2, by / 2 + w),
+                 (0, by / 2 + w / 2, bx / 2 + w, w / 2), (0, -by / 2 - w / 2, bx / 2 + w, w / 2)]
+        for k, (px, py, hx, hy) in enumerate(walls):
+            boxes.append((f"dropoff_{arm}_wall{k}", c + [px, py, bh / 2], np.array([hx, hy, bh / 2])))
+    return boxes
+
+
+class CollisionWorld:
+    """Robot, table, bins and the scene octree built from a perceived point cloud.
+
+    Args:
+        robot: the robot model.
+        cfg: settings (``planning.collision`` and the world's table and bins).
+        cloud: (N, 3) world points [m] of the scene (NaN rows are ignored); None or empty: empty table.
+        q_capture: full configuration at capture time; points on the robot there are dropped.
+        exclude: (N,) bool, points to leave out (e.g. a held object's own points).
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        cfg: PgsConfig,
+        cloud: np.ndarray | None = None,
+        q_capture: np.ndarray | None = None,
+        exclude: np.ndarray | None = None,
+    ):
+        self.robot = robot
+        self.cfg = cfg
+        self.settings = cfg.planning.collision
+        self.shapes = robot_shapes(robot)
+        self._shape_set: ShapeSet | None = None
+        self.never_colliding = never_colliding_pairs(robot, self.settings.sample_pairs)
+        self.points = self._filter(cloud, q_capture, exclude)
+        self.octree = coal.makeOctree(self.points, self.settings.octree_resolution) if len(self.points) else None
+        self.static = static_boxes(cfg)
+
+    # ------------------------------------------------------------------ the scene
+    def _filter(self, cloud, q_capture, exclude) -> np.ndarray:
+        if cloud is None:
+            return np.zeros((0, 3))
+        pts = np.asarray(cloud, dtype=float).reshape(-1, 3)
+        keep = np.all(np.isfinite(pts), axis=1)
+        if exclude is not None:
+            keep &= ~np.asarray(exclude, bool).reshape(-1)
+        keep &= pts[:, 2] >= self.settings.table_clearance
+        pts = pts[keep]
+        if q_capture is not None and len(pts):
+            pts = pts[~self.shape_set.near_mask(pts, q_capture, self.settings.robot_filter_margin)]
+        return pts
+
+    @property
+    def shape_set(self) -> ShapeSet:
+        if self._shape_set is None:
+            self._shape_set = ShapeSet(self.robot)
+        return self._shape_set
+
+    def without(self, mask: np.ndarray) -> "CollisionWorld":
+        """The same world with the scene points ``mask`` (over :attr:`points`) removed (e.g. a picked object)."""
+        out = object.__new__(CollisionWorld)
+        out.__dict__.update(self.__dict__)
+        out.points = self.points[~np.asarray(mask, bool)]
+        out.octree = coal.makeOctree(out.points, self.settings.octree_resolution) if len(out.points) else None
+        return out
+
+    def checker(self, arm: Arm, allow: AllowedRegion | None = None, attached: AttachedObject | None = None) -> "ArmChecker":
+        return ArmChecker(self, arm, allow, attached)
+
+
+class ArmChecker:
+    """Whether configurations are collision-free while ``arm`` moves and everything else stays put.
+
+    Every query takes a full configuration (Pinocchio order): the other arm and the fingers are
+    obstacles at the pose it gives them.
+    """
+
+    def __init__(self, world: CollisionWorld, arm: Arm, allow: AllowedRegion | None, attached: AttachedObject | None):
+        self.world, self.arm, self.allow, self.attached = world, arm, allow, attached
+        robot = world.robot
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        gm = pin.GeometryModel()
+        shapes = world.shapes
+        add_robot_geometries(robot, gm, shapes)
+        self.names: list[str] = [s.name for s in shapes]
+        env_ids: list[int] = []
+        pad = world.settings.padding
+        for name, center, half in world.static:
+            # Grown by the padding (broad phase ignores security margins); the octree's voxels already
+            # over-approximate the points by up to one leaf.
+            box = coal.Box(*(2 * (half + pad)))
+            env_ids.append(gm.addGeometryObject(pin.GeometryObject(name, 0, 0, pin.SE3(np.eye(3), center), box)))
+            self.names.append(name)
+        scene_id = allowed_id = attached_id = None
+        if world.octree is not None:
+            scene_id = gm.addGeometryObject(pin.GeometryObject("scene", 0, 0, pin.SE3.Identity(), world.octree))
+            self.names.append("scene")
+        if allow is not None and world.octree is not None:
+            rest = world.points[~allow.contains(world.points)]
+            if len(rest):
+                tree = coal.makeOctree(rest, world.settings.octree_resolution)
+                allowed_id = gm.addGeometryObject(pin.GeometryObject("scene_outside_allowed", 0, 0, pin.SE3.Identity(), tree))
+                self.names.append("scene_outside_allowed")
+        if attached is not None:
+            tcp = robot.frame_id(robot.tcp_frame(attached.arm))
+            frame = robot.model.frames[tcp]
+            placement = frame.placement * pin.SE3(np.asarray(attached.T_tcp_object, float))
+            # Shrunk by the padding and 2 mm: a held object may graze what it rested on (table, neighbours).
+            half = np.maximum(np.asarray(attached.half_extents, float) - pad - HELD_SHRINK, 1e-3)
+            attached_id = gm.addGeometryObject(pin.GeometryObject(
+                "held_object", frame.parentJoint, tcp, placement, coal.Box(*(2 * half))))
+            self.names.append("held_object")
+
+        desc = robot.desc
+        moving = [i for i, s in enumerate(shapes) if s.arm == arm]
+        tool = {i for i in moving if desc.link(shapes[i].link).group == "tool"}
+        pairs: list[tuple[int, int]] = []
+        never = world.never_colliding
+        for i in moving:
+            for k, other in enumerate(shapes):
+                if k == i or (other.arm == arm and k < i):
+                    continue
+                a, b = shapes[i].link, other.link
+                if desc.self_collision_excluded(a, b) or tuple(sorted((a, b))) in never:
+                    continue
+                pairs.append((i, k))
+            for e in env_ids:
+                pairs.append((i, e))
+            if scene_id is not None:
+                if i in tool and allow is not None:
+                    if allowed_id is not None:
+                        pairs.append((i, allowed_id))
+                else:
+                    pairs.append((i, scene_id))
+        if attached_id is not None:
+            held_arm_tool = {i for i, s in enumerate(shapes) if s.arm == attached.arm and desc.link(s.link).group == "tool"}
+            for k in range(len(shapes)):
+                if k not in held_arm_tool:
+                    pairs.append((attached_id, k))
+            for e in env_ids:
+                pairs.append((attached_id, e))
+            if allow is not None:
+                if allowed_id is not None:
+                    pairs.append((attached_id, allowed_id))
+            elif scene_id is not None:
+                pairs.append((attached_id, scene_id))
+        for a, b in pairs:
+            gm.addCollisionPair(pin.CollisionPair(a, b))
+        self.geom_model = gm
+        self.geom_data = pin.GeometryData(gm)
+        # Broad phase (sweep and prune over AABBs) in front of coal's narrow phase: ~4x faster than
+        # testing every pair, same answers (tests/test_collision_world.py checks that).
+        self.broadphase = pin.BroadPhaseManager_SSaPCollisionManager(self.model, gm, self.geom_data)
+        self.pair_names = [(self.names[a], self.names[b]) for a, b in pairs]
+        self.q_idx = robot.q_indices(arm)
+        self.checks = 0  # states checked so far (for statistics)
+
+    # ------------------------------------------------------------------ queries
+    @property
+    def n_pairs(self) -> int:
+        return len(self.pair_names)
+
+    def is_valid(self, q_full: np.ndarray) -> bool:
+        """No collision at the full configuration ``q_full``."""
+        self.checks += 1
+        return not pin.computeCollisions(self.model, self.data, self.broadphase, q_full, True)
+
+    def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
+        """Every colliding pair of geometry names at ``q_full`` (empty when valid)."""
+        pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, np.asarray(q_full, float), False)
+        return [self.pair_names[k] for k, r in enumerate(self.geom_data.collisionResults) if r.isCollision()]
+
+    def arm_state_valid(self, q_base: np.ndarray, q_arm: np.ndarray) -> bool:
+        q = np.array(q_base, dtype=float)
+        q[self.q_idx] = q_arm
+        return self.is_valid(q)
+
+    def first_invalid(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
+        """Index of the first invalid row of ``Q_arm`` (N x 7) in ``order`` (default: as given), -1 if none."""
+        q = np.array(q_base, dtype=float)
+        idx = self.q_idx
+        model, data, bp = self.model, self.data, self.broadphase
+        rows = range(len(Q_arm)) if order is None else order
+        for i in rows:
+            q[idx] = Q_arm[i]
+            self.checks += 1
+            if pin.computeCollisions(model, data, bp, q, True):
+                return int(i)
+        return -1
+
+    def segment_valid(self, q_base: np.ndarray, qa: np.ndarray, qb: np.ndarray, resolution: float, check_ends: bool = False) -> bool:
+        """Whether the straight joint segment ``qa -> qb`` is valid at ``resolution`` [rad] (max over joints).
+
+        States are checked coarse to fine (bisection order), which finds a collision sooner.
+        """
+        qa, qb = np.asarray(qa, float), np.asarray(qb, float)
+        n = int(np.ceil(np.max(np.abs(qb - qa)) / resolution))
+        if n <= 1:
+            inner = np.zeros((0, len(qa)))
+        else:
+            s = bisection_order(n - 1) / n
+            inner = qa + s[:, None] * (qb - qa)
+        if check_ends:
+            inner = np.vstack([qa, qb, inner])
+        return self.first_invalid(q_base, inner) < 0
+
+
+def bisection_order(n: int) -> np.ndarray:
+    """The integers 1..n ordered coarse to fine (midpoint first, then quarter points, ...)."""
+    if n <= 0:
+        return np.zeros(0, dtype=int)
+    out, seen = [], np.zeros(n + 2, bool)
+    step = 1 << int(np.ceil(np.log2(n + 1)))
+    while step >= 1:
+        for k in range(step, n + 1, step):
+            if not seen[k]:
+                seen[k] = True
+                out.append(k)
+        step //= 2
+    return np.asarray(out, dtype=float)
