@@ -35,7 +35,7 @@ def _check(ok: bool, key: str, message: str) -> None:
 ToolKind = Literal["gripper", "suction"]
 BackendName = Literal["mujoco", "kinematic"]
 IKSolverName = Literal["placo", "pinocchio"]
-PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "EST", "BITstar"]
+PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar"]
 
 
 @dataclass(frozen=True)

@@ -78,8 +78,8 @@ planning:
     lift_distance: 0.10            # [m]
   timing:
     retimer: toppra                # toppra (time-optimal) | ruckig (jerk-limited, stops at waypoints)
-    gridpoints: 100                # TOPPRA grid points (at least)
-    limit_margin: 0.995            # TOPPRA plans with this fraction of each limit
+    gridpoints: 60                 # TOPPRA grid points (at least; corners add more)
+    limit_margin: 0.975            # TOPPRA plans with this fraction of each limit (grid discretization overshoots ~2 %)
     max_deviation: 0.01            # [rad] smoothed path vs planned polyline
 
 limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0, tolerance: 0.001}
