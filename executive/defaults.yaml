@@ -59,7 +59,7 @@ planning:
     padding: 0.005                 # [m] margin to the table, bins and scene
     robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
     allow_radius: 0.05             # [m] target neighbourhood (horizontal radius) the tool may touch ...
-    allow_distance: 0.03           # [m] ... during the last centimetres of an approach
+    allow_distance: 0.06           # [m] ... during the last centimetres of an approach (fingers reach 22 mm past the TCP)
     sample_pairs: 4000             # random configurations per arm to find never-colliding link pairs
   reachability:
     library_size: 100000           # random valid configurations per arm (IK seeds, map seeds)
@@ -74,7 +74,7 @@ planning:
   cartesian:
     step: 0.005                    # [m] waypoint spacing along a tool line
     max_joint_step: 0.15           # [rad] continuity: largest joint change between waypoints
-    approach_distance: 0.06        # [m] pre-pose offset back along the tool z for picks
+    approach_distance: 0.08        # [m] pre-pose offset back along the tool z for picks
     lift_distance: 0.10            # [m]
   timing:
     retimer: toppra                # toppra (time-optimal) | ruckig (jerk-limited, stops at waypoints)

@@ -33,18 +33,42 @@ HELD_SHRINK = 0.002
 
 @dataclass(frozen=True)
 class AllowedRegion:
-    """Scene points the tool (and a held object) may touch: a vertical cylinder of ``radius`` [m] about ``center`` (world)."""
+    """Scene points the tool (and a held object) may touch: within ``radius`` [m] horizontally of the
+    segment ``center`` -> ``end`` (world; ``end`` None: a vertical cylinder about ``center``).
+
+    An approach allows the target's neighbourhood (a cylinder about the grasp point); a push stroke
+    allows the band its tool sweeps (``center`` = stroke start, ``end`` = stroke end).
+    """
 
     center: np.ndarray = field(repr=False)
     radius: float
+    end: np.ndarray | None = field(default=None, repr=False)
 
     def __repr__(self) -> str:
         c = np.round(np.asarray(self.center, float), 3).tolist()
-        return f"AllowedRegion(center={c}, radius={self.radius})"
+        e = "" if self.end is None else f", end={np.round(np.asarray(self.end, float), 3).tolist()}"
+        return f"AllowedRegion(center={c}{e}, radius={self.radius})"
+
+    def _offsets(self, points: np.ndarray) -> np.ndarray:
+        """Horizontal offsets of ``points`` from the region's axis (point or segment)."""
+        a = np.asarray(self.center, float)[:2]
+        d = np.asarray(points)[:, :2] - a
+        if self.end is not None:
+            ab = np.asarray(self.end, float)[:2] - a
+            n2 = float(ab @ ab)
+            if n2 > 1e-12:
+                t = np.clip(d @ ab / n2, 0.0, 1.0)
+                d = d - t[:, None] * ab
+        return d
 
     def contains(self, points: np.ndarray) -> np.ndarray:
-        d = np.asarray(points)[:, :2] - np.asarray(self.center, float)[:2]
+        d = self._offsets(points)
         return np.einsum("ij,ij->i", d, d) <= self.radius**2
+
+    def nearby(self, points: np.ndarray, distance: float) -> np.ndarray:
+        """Points within ``radius + distance`` [m] horizontally of the axis."""
+        d = self._offsets(points)
+        return np.einsum("ij,ij->i", d, d) <= (self.radius + distance) ** 2
 
 
 @dataclass(frozen=True)
@@ -54,6 +78,37 @@ class AttachedObject:
     arm: Arm
     half_extents: tuple[float, float, float]
     T_tcp_object: np.ndarray = field(repr=False)
+
+
+def _region_key(allow: AllowedRegion | None):
+    if allow is None:
+        return None
+    end = None if allow.end is None else tuple(np.round(np.asarray(allow.end, float), 9))
+    return (tuple(np.round(np.asarray(allow.center, float), 9)), end, allow.radius)
+
+
+def _attached_key(att: AttachedObject | None):
+    if att is None:
+        return None
+    return (att.arm, tuple(att.half_extents), np.asarray(att.T_tcp_object, float).round(9).tobytes())
+
+
+def tool_reach(robot: RobotModel) -> float:
+    """How far [m] any tool shape reaches from its TCP (largest over both arms; bounding spheres)."""
+    reach = 0.0
+    for arm in ("left", "right"):
+        tcp = robot.frame_id(robot.tcp_frame(arm))
+        q = robot.neutral()
+        frames = robot.fk_all(q)
+        T_tcp = frames[robot.model.frames[tcp].name]
+        for link in robot.desc.links:
+            if link.arm != arm or robot.desc.link(link.name).group != "tool":
+                continue
+            for shape in link.shapes:
+                T = frames[link.name] @ shape.T_link_shape
+                r = float(np.linalg.norm(shape.size)) if shape.kind == "box" else float(shape.size[0] + shape.size[1])
+                reach = max(reach, float(np.linalg.norm(T[:3, 3] - T_tcp[:3, 3])) + r)
+    return reach
 
 
 def static_boxes(cfg: PgsConfig) -> list[tuple[str, np.ndarray, np.ndarray]]:
@@ -72,6 +127,23 @@ def static_boxes(cfg: PgsConfig) -> list[tuple[str, np.ndarray, np.ndarray]]:
         for k, (px, py, hx, hy) in enumerate(walls):
             boxes.append((f"dropoff_{arm}_wall{k}", c + [px, py, bh / 2], np.array([hx, hy, bh / 2])))
     return boxes
+
+
+def voxel_octree(points: np.ndarray, resolution: float) -> coal.OcTree | None:
+    """A coal octree of ``points`` [m] with leaves of ``resolution`` [m] (None for no points).
+
+    Points are first reduced to one per occupied voxel (the octree would merge them anyway), which
+    makes building it several times faster for a dense cloud.
+    """
+    if len(points) == 0:
+        return None
+    cells = np.floor(np.asarray(points, float) / resolution).astype(np.int64)
+    lo = cells.min(axis=0)
+    cells -= lo
+    span = cells.max(axis=0) + 1
+    flat = np.unique((cells[:, 0] * span[1] + cells[:, 1]) * span[2] + cells[:, 2])
+    cells = np.column_stack([flat // (span[1] * span[2]), (flat // span[2]) % span[1], flat % span[2]]) + lo
+    return coal.makeOctree((cells + 0.5) * resolution, resolution)
 
 
 class CollisionWorld:
@@ -100,8 +172,9 @@ class CollisionWorld:
         self._shape_set: ShapeSet | None = None
         self.never_colliding = never_colliding_pairs(robot, self.settings.sample_pairs)
         self.points = self._filter(cloud, q_capture, exclude)
-        self.octree = coal.makeOctree(self.points, self.settings.octree_resolution) if len(self.points) else None
+        self.octree = voxel_octree(self.points, self.settings.octree_resolution)
         self.static = static_boxes(cfg)
+        self.tool_reach = tool_reach(robot)
 
     # ------------------------------------------------------------------ the scene
     def _filter(self, cloud, q_capture, exclude) -> np.ndarray:
@@ -127,12 +200,50 @@ class CollisionWorld:
         """The same world with the scene points ``mask`` (over :attr:`points`) removed (e.g. a picked object)."""
         out = object.__new__(CollisionWorld)
         out.__dict__.update(self.__dict__)
+        out._checkers = {}
         out.points = self.points[~np.asarray(mask, bool)]
-        out.octree = coal.makeOctree(out.points, self.settings.octree_resolution) if len(out.points) else None
+        out.octree = voxel_octree(out.points, self.settings.octree_resolution)
         return out
 
     def checker(self, arm: Arm, allow: AllowedRegion | None = None, attached: AttachedObject | None = None) -> "ArmChecker":
-        return ArmChecker(self, arm, allow, attached)
+        """The checker for ``arm`` moving (kept: the same arguments give the same checker)."""
+        key = (arm, _region_key(allow), _attached_key(attached))
+        cache = self.__dict__.setdefault("_checkers", {})
+        if key not in cache:
+            cache[key] = ArmChecker(self, arm, allow, attached)
+        return cache[key]
+
+
+@dataclass(frozen=True)
+class RobotPairTable:
+    """Per arm: the shape indices that move with it, those on its tool, and the robot shape pairs to check."""
+
+    moving: dict[str, list[int]]
+    tool: dict[str, set[int]]
+    pairs: dict[str, list[tuple[int, int]]]
+
+
+_PAIR_TABLES: dict[tuple[str, frozenset], RobotPairTable] = {}
+
+
+def robot_pair_table(robot: RobotModel, never: frozenset) -> RobotPairTable:
+    """Robot-robot pairs per moving arm: not joint neighbours, not never-colliding (cached per model)."""
+    key = (robot.digest, never)
+    if key in _PAIR_TABLES:
+        return _PAIR_TABLES[key]
+    shapes = robot_shapes(robot)
+    desc = robot.desc
+    links = sorted({s.link for s in shapes})
+    skip = {(a, b) for a in links for b in links if desc.self_collision_excluded(a, b) or tuple(sorted((a, b))) in never}
+    moving, tool, pairs = {}, {}, {}
+    for arm in ("left", "right"):
+        moving[arm] = [i for i, s in enumerate(shapes) if s.arm == arm]
+        tool[arm] = {i for i in moving[arm] if desc.link(shapes[i].link).group == "tool"}
+        pairs[arm] = [(i, k) for i in moving[arm] for k, other in enumerate(shapes)
+                      if k != i and not (other.arm == arm and k < i) and (shapes[i].link, other.link) not in skip]
+    table = RobotPairTable(moving, tool, pairs)
+    _PAIR_TABLES[key] = table
+    return table
 
 
 class ArmChecker:
@@ -165,9 +276,12 @@ class ArmChecker:
             scene_id = gm.addGeometryObject(pin.GeometryObject("scene", 0, 0, pin.SE3.Identity(), world.octree))
             self.names.append("scene")
         if allow is not None and world.octree is not None:
-            rest = world.points[~allow.contains(world.points)]
+            # The tool only nears the allowed region's points while it is within its reach of the
+            # region: its octree holds the other points within that distance (cheap to build).
+            rest = world.points[allow.nearby(world.points, world.tool_reach + world.settings.allow_distance)
+                                & ~allow.contains(world.points)]
             if len(rest):
-                tree = coal.makeOctree(rest, world.settings.octree_resolution)
+                tree = voxel_octree(rest, world.settings.octree_resolution)
                 allowed_id = gm.addGeometryObject(pin.GeometryObject("scene_outside_allowed", 0, 0, pin.SE3.Identity(), tree))
                 self.names.append("scene_outside_allowed")
         if attached is not None:
@@ -180,19 +294,10 @@ class ArmChecker:
                 "held_object", frame.parentJoint, tcp, placement, coal.Box(*(2 * half))))
             self.names.append("held_object")
 
-        desc = robot.desc
-        moving = [i for i, s in enumerate(shapes) if s.arm == arm]
-        tool = {i for i in moving if desc.link(shapes[i].link).group == "tool"}
-        pairs: list[tuple[int, int]] = []
-        never = world.never_colliding
+        table = robot_pair_table(robot, world.never_colliding)
+        moving, tool = table.moving[arm], table.tool[arm]
+        pairs: list[tuple[int, int]] = list(table.pairs[arm])
         for i in moving:
-            for k, other in enumerate(shapes):
-                if k == i or (other.arm == arm and k < i):
-                    continue
-                a, b = shapes[i].link, other.link
-                if desc.self_collision_excluded(a, b) or tuple(sorted((a, b))) in never:
-                    continue
-                pairs.append((i, k))
             for e in env_ids:
                 pairs.append((i, e))
             if scene_id is not None:
@@ -202,7 +307,7 @@ class ArmChecker:
                 else:
                     pairs.append((i, scene_id))
         if attached_id is not None:
-            held_arm_tool = {i for i, s in enumerate(shapes) if s.arm == attached.arm and desc.link(s.link).group == "tool"}
+            held_arm_tool = table.tool[attached.arm]
             for k in range(len(shapes)):
                 if k not in held_arm_tool:
                     pairs.append((attached_id, k))
@@ -213,8 +318,12 @@ class ArmChecker:
                     pairs.append((attached_id, allowed_id))
             elif scene_id is not None:
                 pairs.append((attached_id, scene_id))
+        n = gm.ngeoms
+        active = np.zeros((n, n), dtype=bool)
         for a, b in pairs:
-            gm.addCollisionPair(pin.CollisionPair(a, b))
+            active[min(a, b), max(a, b)] = True
+        gm.setCollisionPairs(active, True)
+        pairs = [(int(cp.first), int(cp.second)) for cp in gm.collisionPairs]
         self.geom_model = gm
         self.geom_data = pin.GeometryData(gm)
         # Broad phase (sweep and prune over AABBs) in front of coal's narrow phase: ~4x faster than

@@ -50,17 +50,20 @@ def arm_collision_pairs(robot: RobotModel, arm: Arm, never: frozenset) -> list[l
 
 
 @contextlib.contextmanager
-def _quiet_stdout():
-    """Silence C++ output on file descriptor 1 for the duration."""
+def _quiet_native_output():
+    """Silence C++ output on file descriptors 1 and 2 for the duration."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     try:
         with open(os.devnull, "w") as null:
             os.dup2(null.fileno(), 1)
+            os.dup2(null.fileno(), 2)
             yield
     finally:
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd, copy in zip((1, 2), saved):
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 def placo_urdf(robot: RobotModel, arm: Arm, sample_pairs: int) -> Path:
@@ -93,7 +96,7 @@ class PlacoIK(RestartingIK):
         sample_pairs: int = 0,
     ):
         super().__init__(robot, arm, settings, symmetry, library, is_valid)
-        with _quiet_stdout():  # PlaCo prints the pairs in collision at the neutral pose (the arms cross there)
+        with _quiet_native_output():  # PlaCo prints the pairs in collision at the neutral pose (the arms cross there)
             self.wrapper = placo.RobotWrapper(str(placo_urdf(robot, arm, sample_pairs)))
         names = list(self.wrapper.joint_names())
         pin_names = [robot.model.names[j] for j in range(1, robot.model.njoints)]

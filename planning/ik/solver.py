@@ -115,8 +115,13 @@ class RestartingIK:
         q_seed_full: np.ndarray,
         rng: np.random.Generator | None = None,
         time_budget_s: float | None = None,
+        is_valid: Validity | None | str = "default",
     ) -> IKResult:
-        """Solve the tool pose for this arm; the rest of ``q_seed_full`` stays as it is (and is an obstacle)."""
+        """Solve the tool pose for this arm; the rest of ``q_seed_full`` stays as it is (and is an obstacle).
+
+        ``is_valid`` overrides the solver's validity check for this call (None: accept every solution).
+        """
+        check = self.is_valid if isinstance(is_valid, str) else is_valid
         t0 = time.perf_counter()
         budget = self.time_budget_s if time_budget_s is None else time_budget_s
         deadline = t0 + budget
@@ -140,7 +145,7 @@ class RestartingIK:
                 converged = pe < self.tol_position and re < self.tol_rotation
                 if converged:
                     q_full[self.idx_q] = q
-                    if self.is_valid is None or self.is_valid(q_full):
+                    if check is None or check(q_full):
                         return self._success(q, pe, re, iterations, starts, t0, goal, q_full)
                     invalid += 1
                     repaired = self._repair(q.copy(), q_full, goal, deadline)
@@ -148,7 +153,7 @@ class RestartingIK:
                         q2, pe2, re2, it2 = repaired
                         iterations += it2
                         q_full[self.idx_q] = q2
-                        if pe2 < self.tol_position and re2 < self.tol_rotation and self.is_valid(q_full):
+                        if pe2 < self.tol_position and re2 < self.tol_rotation and (check is None or check(q_full)):
                             return self._success(q2, pe2, re2, iterations, starts, t0, goal, q_full)
                 cost = pe + 0.1 * re
                 if best is None or cost < best[0]:
@@ -166,6 +171,17 @@ class RestartingIK:
         return IKResult(IKStatus.NO_SOLUTION, best[1], best[2], best[3], iterations, starts, elapsed,
                         f"no convergence in {starts} starts within {budget * 1000:.1f} ms "
                         f"(best error {best[2] * 1000:.1f} mm, {np.degrees(best[3]):.1f} deg)", best[4])
+
+    def track(self, T_world_tcp: np.ndarray, q_arm: np.ndarray, q_full: np.ndarray, time_budget_s: float = 0.002) -> tuple[np.ndarray, bool]:
+        """One local descent from ``q_arm`` to the exact pose (no restarts, no validity check): for
+        following a tool line, where the solution must stay on the seed's branch. Returns (q, converged)."""
+        q, pe, re, _ = self._descend(np.array(q_arm, dtype=float), np.asarray(q_full, float), Goal(np.asarray(T_world_tcp, float)),
+                                     time.perf_counter() + time_budget_s)
+        return q, bool(pe < self.tol_position and re < self.tol_rotation)
+
+    def tcp_pose(self, q_arm: np.ndarray, q_full: np.ndarray) -> np.ndarray:
+        """``T_world_tcp`` at the arm joints ``q_arm`` (rest of the robot from ``q_full``)."""
+        return self._tcp_pose(np.asarray(q_arm, float), np.asarray(q_full, float))
 
     def _repair(self, q_arm: np.ndarray, q_full: np.ndarray, goal: Goal, deadline: float) -> tuple[np.ndarray, float, float, int] | None:
         """A second descent from a converged configuration that collides (None: the solver has none)."""

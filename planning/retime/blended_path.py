@@ -145,3 +145,31 @@ class BlendedPath(AbstractGeometricPath):
             t = np.clip((pts - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
             best = np.minimum(best, np.max(np.abs(pts - (a + t[:, None] * ab)), axis=1))
         return float(best.max())
+
+
+def reduce_waypoints(waypoints: np.ndarray, tolerance: float) -> np.ndarray:
+    """Drop waypoints the polyline passes within ``tolerance`` [rad] (max norm) of anyway (Ramer-Douglas-Peucker).
+
+    A Cartesian line solved every few millimetres is nearly straight in joint space; its dozens of
+    waypoints would each become a corner to round. The ends are always kept.
+    """
+    W = np.asarray(waypoints, dtype=float)
+    if len(W) <= 2:
+        return W
+    keep = np.zeros(len(W), bool)
+    keep[0] = keep[-1] = True
+    stack = [(0, len(W) - 1)]
+    while stack:
+        i, k = stack.pop()
+        if k <= i + 1:
+            continue
+        a, b = W[i], W[k]
+        ab = b - a
+        t = np.clip((W[i + 1:k] - a) @ ab / max(float(ab @ ab), 1e-18), 0.0, 1.0)
+        d = np.max(np.abs(W[i + 1:k] - (a + t[:, None] * ab)), axis=1)
+        j = int(np.argmax(d))
+        if d[j] > tolerance:
+            m = i + 1 + j
+            keep[m] = True
+            stack.extend([(i, m), (m, k)])
+    return W[keep]

@@ -17,6 +17,7 @@ import time
 import numpy as np
 import toppra.algorithm as algo
 import toppra.constraint as constraint
+from toppra.algorithm.algorithm import ParameterizationReturnCode
 
 from planning.retime.blended_path import BlendedPath
 from planning.retime.limits import ArmLimits, limit_violations
@@ -66,18 +67,26 @@ class ToppraRetimer:
         grid[-1] = path.length
         return grid
 
-    def parameterize(self, path: BlendedPath, scale: float) -> tuple[object | None, float]:
-        """TOPPRA's trajectory for ``path`` with the limits times ``scale`` (None when infeasible) and the time taken."""
-        t0 = time.perf_counter()
-        v = self.limits.velocity * scale
-        a = self.limits.acceleration * scale
-        cons = [constraint.JointVelocityConstraint(np.column_stack([-v, v])),
-                constraint.JointAccelerationConstraint(np.column_stack([-a, a]),
-                                                       discretization_scheme=constraint.DiscretizationType.Interpolation)]
-        inst = algo.TOPPRA(cons, path, gridpoints=self._grid(path), solver_wrapper="seidel",
-                           parametrizer="ParametrizeConstAccel")
-        traj = inst.compute_trajectory(0.0, 0.0)
-        return traj, time.perf_counter() - t0
+    def _constraints(self, scale: float) -> list:
+        """TOPPRA's joint velocity and acceleration constraints at ``scale`` times the limits (kept per scale)."""
+        key = round(scale, 9)
+        cache = self.__dict__.setdefault("_constraint_cache", {})
+        if key not in cache:
+            v = self.limits.velocity * scale
+            a = self.limits.acceleration * scale
+            cache[key] = [constraint.JointVelocityConstraint(np.column_stack([-v, v])),
+                          constraint.JointAccelerationConstraint(np.column_stack([-a, a]),
+                                                                 discretization_scheme=constraint.DiscretizationType.Interpolation)]
+        return cache[key]
+
+    def parameterize(self, path: BlendedPath, scale: float) -> "PathProfile | None":
+        """TOPPRA's path-velocity profile for ``path`` with the limits times ``scale`` (None when infeasible)."""
+        inst = algo.TOPPRA(self._constraints(scale), path, gridpoints=self._grid(path), solver_wrapper="seidel")
+        inst.compute_parameterization(0.0, 0.0)
+        data = inst.problem_data
+        if data.return_code != ParameterizationReturnCode.Ok:
+            return None
+        return PathProfile(path, np.asarray(data.gridpoints, float), np.asarray(data.sd_vec, float))
 
     def retime(self, waypoints: np.ndarray) -> RetimeResult:
         """The fastest trajectory along the (blended) polyline ``waypoints`` (M x 7) from rest to rest."""
@@ -90,33 +99,51 @@ class ToppraRetimer:
         scale = self.limit_margin
         violations: list[str] = []
         for attempt in range(1, RETRIES + 2):
-            traj, _ = self.parameterize(path, scale)
+            traj = self.parameterize(path, scale)
             if traj is None:
                 return RetimeResult(False, None, reason="TOPPRA found no feasible parameterization",
                                     time_s=time.perf_counter() - t0, path=path)
-            sampled = sample_toppra(traj, self.arm, self.joint_names, self.dt, W[-1])
+            sampled = traj.sample(self.arm, self.joint_names, self.dt)
             violations = limit_violations(sampled, self.limits, self.tolerance)
             if not violations:
-                return RetimeResult(True, sampled, float(traj.duration), scale, time_s=time.perf_counter() - t0,
+                return RetimeResult(True, sampled, traj.duration, scale, time_s=time.perf_counter() - t0,
                                     attempts=attempt, path=path)
             scale *= TIGHTEN
         return RetimeResult(False, None, reason=f"limits still broken after {RETRIES} retries: {violations[0]}",
                             time_s=time.perf_counter() - t0, path=path)
 
 
-def sample_toppra(traj, arm: str, joint_names: tuple[str, ...], dt: float, q_end: np.ndarray) -> Trajectory:
-    """Samples every ``dt`` [s] from 0 until the sample at or after the end (held there at rest)."""
-    duration = float(traj.duration)
-    n = int(np.ceil(duration / dt - 1e-9))
-    t = dt * np.arange(n + 1)
-    inside = t < duration
-    q = np.empty((n + 1, len(joint_names)))
-    qd = np.zeros_like(q)
-    qdd = np.zeros_like(q)
-    ts = t[inside]
-    q[inside], qd[inside], qdd[inside] = traj(ts), traj(ts, 1), traj(ts, 2)
-    q[~inside] = q_end
-    return Trajectory(arm, tuple(joint_names), dt, t, q, qd, qdd)
+class PathProfile:
+    """A path-velocity profile ``sd(s)`` on grid points with constant path acceleration between them
+    (TOPPRA's output), evaluated in closed form at any time."""
+
+    def __init__(self, path: BlendedPath, s: np.ndarray, sd: np.ndarray):
+        self.path, self.s = path, s
+        self.sd = np.maximum(sd, 0.0)
+        ds = np.diff(s)
+        self.u = (self.sd[1:] ** 2 - self.sd[:-1] ** 2) / (2.0 * ds)  # [1/s^2] path acceleration per interval
+        mean = self.sd[1:] + self.sd[:-1]
+        dt = np.where(mean > 1e-12, 2.0 * ds / np.maximum(mean, 1e-12), 0.0)
+        self.t = np.concatenate([[0.0], np.cumsum(dt)])
+        self.duration = float(self.t[-1])
+
+    def sample(self, arm: str, joint_names: tuple[str, ...], dt: float) -> Trajectory:
+        """Samples every ``dt`` [s] from 0 up to the first sample at or after the end (held there, at rest)."""
+        n = int(np.ceil(self.duration / dt - 1e-9))
+        t = dt * np.arange(n + 1)
+        i = np.clip(np.searchsorted(self.t, t, side="right") - 1, 0, len(self.u) - 1)
+        tau = np.clip(t - self.t[i], 0.0, None)
+        sd0, u = self.sd[i], self.u[i]
+        s = np.minimum(self.s[i] + sd0 * tau + 0.5 * u * tau**2, self.path.length)
+        sd = np.maximum(sd0 + u * tau, 0.0)
+        end = t >= self.duration
+        s[end], sd[end] = self.path.length, 0.0
+        u = np.where(end, 0.0, u)
+        d1, d2 = self.path(s, 1), self.path(s, 2)
+        q = self.path(s)
+        qd = d1 * sd[:, None]
+        qdd = d2 * (sd**2)[:, None] + d1 * u[:, None]
+        return Trajectory(arm, tuple(joint_names), dt, t, q, qd, qdd)
 
 
 def trivial_trajectory(arm: str, q: np.ndarray, joint_names: tuple[str, ...], dt: float) -> Trajectory:
