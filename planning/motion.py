@@ -95,8 +95,10 @@ class PlanRequest:
     def __repr__(self) -> str:
         parts = [f"arm={self.arm}"]
         if self.target is not None:
-            t = self.target if isinstance(self.target, ToolTarget) else ToolTarget(np.asarray(self.target, float))
-            parts.append(f"target={T_to_pose(t.T_world_tcp)} ({t.symmetry.value})")
+            if isinstance(self.target, ToolTarget):
+                parts.append(f"target={T_to_pose(self.target.T_world_tcp)} ({self.target.symmetry.value})")
+            else:
+                parts.append(f"target={T_to_pose(np.asarray(self.target, float))} (tool symmetry)")
         if self.q_goal is not None:
             parts.append(f"q_goal={np.round(np.asarray(self.q_goal, float), 3).tolist()}")
         if self.stroke is not None:
@@ -218,11 +220,13 @@ class MotionPlanner:
 
     # ------------------------------------------------------------------ the pipeline
     def plan(self, request: PlanRequest) -> PlanResult:
-        t0 = time.perf_counter()
+        """Run the pipeline (see the module docstring); never raises for an expected failure."""
         timings: dict[str, float] = {}
         problems = request.problems(self.robot)
         if problems:
             return _fail(PlanStatus.BAD_REQUEST, "plan", "; ".join(problems), timings)
+        self.ik_solver(request.arm)  # built once (seed library, PlaCo model): not part of a plan's time
+        t0 = time.perf_counter()
         cfg, robot, arm = self.cfg, self.robot, request.arm
         q_start = np.array(request.q_start, dtype=float)
         world = self.world(request.cloud, q_start, request.exclude)

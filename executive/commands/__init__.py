@@ -7,4 +7,5 @@ name to :data:`MODULES` (the order is the order in ``pgs --help``).
 MODULES = [
     "config",
     "model",
+    "plan",
 ]

@@ -19,7 +19,7 @@ from planning.cache import content_hash, load_or_build_npz, planning_cache_path
 from robot.model import RobotModel
 from robot.yumi.description import Arm
 
-_VERSION = 1
+_VERSION = 2
 #: Weight of the approach axis against the position in the pose distance [m per unit axis difference].
 AXIS_WEIGHT = 0.15
 #: Slack added to the sampled reach before a target counts as out of reach [m].
@@ -34,7 +34,14 @@ def shoulder_point(robot: RobotModel, arm: Arm) -> np.ndarray:
 
 
 def home_configuration(robot: RobotModel, cfg: PgsConfig) -> np.ndarray:
-    return robot.compose({"left": cfg.robot.home.left, "right": cfg.robot.home.right})
+    """The full configuration at home with the fingers open, as the MuJoCo world starts."""
+    q = robot.compose({"left": cfg.robot.home.left, "right": cfg.robot.home.right})
+    model = robot.model
+    for arm in ("left", "right"):
+        for name in robot.desc.tools[arm].finger_joints:
+            j = model.getJointId(name)
+            q[model.idx_qs[j]] = model.upperPositionLimit[model.idx_qs[j]]
+    return q
 
 
 class SeedLibrary:
