@@ -185,6 +185,7 @@ class IKConfig:
     max_step: float  # [rad] largest joint step per iteration
     library_seeds: int  # [-] nearest seed-library configurations tried after the caller's seed
     self_collision_margin: float  # [m] placo: distance kept between links by its self-collision constraint
+    min_conditioning: float  # [-] smallest TCP Jacobian singular value preferred (lower: near a singularity, kept only as a fallback)
 
     def __post_init__(self):
         _check(0.1 <= self.time_budget_ms <= 10000.0, "time_budget_ms", f"must be in [0.1, 10000] ms, got {self.time_budget_ms}")
@@ -195,6 +196,7 @@ class IKConfig:
         _check(0.01 <= self.max_step <= 2.0, "max_step", f"must be in [0.01, 2] rad, got {self.max_step}")
         _check(0 <= self.library_seeds <= 64, "library_seeds", f"must be in [0, 64], got {self.library_seeds}")
         _check(0.0 <= self.self_collision_margin <= 0.05, "self_collision_margin", f"must be in [0, 0.05] m, got {self.self_collision_margin}")
+        _check(0.0 <= self.min_conditioning <= 0.2, "min_conditioning", f"must be in [0, 0.2], got {self.min_conditioning}")
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ planning:
     max_step: 0.5                  # [rad] per iteration
     library_seeds: 4               # nearest seed-library configurations tried after the caller's seed
     self_collision_margin: 0.005   # [m] placo self-collision constraint
+    min_conditioning: 0.02         # prefer solutions whose smallest Jacobian singular value is above this (not at a wrist singularity)
   planner:
     name: RRTConnect
     time_budget_s: 1.0             # [s] to find a path
@@ -73,7 +74,7 @@ planning:
     seed_rounds: 3                 # seed rounds per cell
   cartesian:
     step: 0.005                    # [m] waypoint spacing along a tool line
-    max_joint_step: 0.15           # [rad] continuity: largest joint change between waypoints
+    max_joint_step: 0.3            # [rad] continuity: largest joint change between waypoints (5 mm apart)
     approach_distance: 0.08        # [m] pre-pose offset back along the tool z for picks
     lift_distance: 0.10            # [m]
   timing:

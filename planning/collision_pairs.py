@@ -17,7 +17,7 @@ from planning.robot_geometry import RobotGeometry, add_robot_geometries, robot_s
 from robot.model import RobotModel, cache_dir
 
 #: Bumped when the sampling changes, so old cache files are not reused.
-_VERSION = 1
+_VERSION = 2
 #: Two links count as "may collide" when their shapes come this close [m] in some sample.
 SAMPLING_MARGIN = 0.03
 
@@ -44,11 +44,15 @@ def _random_full_q(robot: RobotModel, rng: np.random.Generator) -> np.ndarray:
 
 
 def sample_never_colliding(robot: RobotModel, samples: int, rng: np.random.Generator) -> frozenset[tuple[str, str]]:
-    """Link pairs (sorted names) whose shapes never came within :data:`SAMPLING_MARGIN` in ``samples`` random configurations."""
+    """Link pairs (sorted names, within one arm or with the body) whose shapes never came within
+    :data:`SAMPLING_MARGIN` [m] in ``samples`` random configurations."""
     shapes = robot_shapes(robot)
     gm = pin.GeometryModel()
     add_robot_geometries(robot, gm, shapes)
-    pairs = candidate_shape_pairs(robot, shapes)
+    # Only pairs within one arm (or with the body) may be dropped: two arms meet in too many ways for
+    # a sample to show that two of their links never do.
+    pairs = [(i, k) for i, k in candidate_shape_pairs(robot, shapes)
+             if shapes[i].arm is None or shapes[k].arm is None or shapes[i].arm == shapes[k].arm]
     for i, k in pairs:
         gm.addCollisionPair(pin.CollisionPair(i, k))
     gd = pin.GeometryData(gm)

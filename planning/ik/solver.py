@@ -3,10 +3,13 @@
 :class:`IKSolver` is the interface (``solve(T_world_tcp, q_seed_full, rng, time_budget_s) -> IKResult``).
 :class:`RestartingIK` implements it around one solver-specific step, :meth:`RestartingIK._descend`
 (a local descent from one start toward one :class:`~planning.ik.targets.Goal`). Starts come in this
-order: the caller's seed, the seed library's configurations nearest the target, then uniform random
-ones until the budget is spent; from each start every tool alternative is tried (nearest first) before
-the next start. A converged configuration counts only if ``is_valid`` accepts it (collision-free with
-the body, the other arm where the seed has it, the table, bins and scene).
+order: the caller's seed when its tool is already near the target (else after the first library seed),
+the seed library's configurations nearest the target, then uniform random ones until the budget is
+spent; from each start every tool alternative is tried (nearest first) before the next start. A
+converged configuration counts only if ``is_valid`` accepts it (collision-free with the body, the
+other arm where the seed has it, the table, bins and scene); one near a singularity (smallest
+Jacobian singular value below ``min_conditioning``) is kept as a fallback while the search goes on,
+because straight tool lines from it would need wild joint motions.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from collections.abc import Callable, Iterator
 from typing import Protocol
 
 import numpy as np
+import pinocchio as pin
 
 from executive.config import IKConfig
 from planning.ik.result import IKResult, IKStatus
@@ -77,6 +81,11 @@ class RestartingIK:
         self.tol_position, self.tol_rotation = settings.tol_position, settings.tol_rotation
         self.max_iterations = settings.max_iterations
         self.time_budget_s = settings.time_budget_ms / 1000.0
+        from planning.ik.pinocchio_solver import reduced_arm_model
+
+        jm = reduced_arm_model(robot, arm)
+        self._jac_model = (jm, jm.createData())
+        self._jac_frame = jm.getFrameId(robot.tcp_frame(arm))
 
     # ------------------------------------------------------------------ the solver-specific part
     def _descend(self, q_arm: np.ndarray, q_full: np.ndarray, goal: Goal, deadline: float) -> tuple[np.ndarray, float, float, int]:
@@ -137,6 +146,7 @@ class RestartingIK:
                                 target.T_world_tcp)
         best: tuple[float, np.ndarray, float, float, np.ndarray] | None = None
         iterations = starts = invalid = 0
+        fallback = None
         for kind, q0 in self._starts(target, q_full[self.idx_q], q_full, rng):
             goals = target.goals(self._tcp_pose(q0, q_full)[:3, :3]) if len(target.goals()) > 1 else target.goals()
             for goal in goals:
@@ -145,16 +155,23 @@ class RestartingIK:
                 converged = pe < self.tol_position and re < self.tol_rotation
                 if converged:
                     q_full[self.idx_q] = q
+                    found = None
                     if check is None or check(q_full):
-                        return self._success(q, pe, re, iterations, starts, t0, goal, q_full)
-                    invalid += 1
-                    repaired = self._repair(q.copy(), q_full, goal, deadline)
-                    if repaired is not None:
-                        q2, pe2, re2, it2 = repaired
-                        iterations += it2
-                        q_full[self.idx_q] = q2
-                        if pe2 < self.tol_position and re2 < self.tol_rotation and (check is None or check(q_full)):
-                            return self._success(q2, pe2, re2, iterations, starts, t0, goal, q_full)
+                        found = (q, pe, re)
+                    else:
+                        invalid += 1
+                        repaired = self._repair(q.copy(), q_full, goal, deadline)
+                        if repaired is not None:
+                            q2, pe2, re2, it2 = repaired
+                            iterations += it2
+                            q_full[self.idx_q] = q2
+                            if pe2 < self.tol_position and re2 < self.tol_rotation and (check is None or check(q_full)):
+                                found = (q2, pe2, re2)
+                    if found is not None:
+                        if self.conditioning(found[0]) >= self.settings.min_conditioning:
+                            return self._success(*found, iterations, starts, t0, goal, q_full)
+                        if fallback is None:  # near a singularity: keep it, look on for a better one
+                            fallback = (*found, goal)
                 cost = pe + 0.1 * re
                 if best is None or cost < best[0]:
                     best = (cost, q.copy(), pe, re, goal.T_world_tcp)
@@ -163,6 +180,9 @@ class RestartingIK:
             starts += 1
             if time.perf_counter() > deadline:
                 break
+        if fallback is not None:
+            q_full[self.idx_q] = fallback[0]
+            return self._success(fallback[0], fallback[1], fallback[2], iterations, starts, t0, fallback[3], q_full)
         assert best is not None
         elapsed = time.perf_counter() - t0
         if invalid:
@@ -171,6 +191,12 @@ class RestartingIK:
         return IKResult(IKStatus.NO_SOLUTION, best[1], best[2], best[3], iterations, starts, elapsed,
                         f"no convergence in {starts} starts within {budget * 1000:.1f} ms "
                         f"(best error {best[2] * 1000:.1f} mm, {np.degrees(best[3]):.1f} deg)", best[4])
+
+    def conditioning(self, q_arm: np.ndarray) -> float:
+        """Smallest singular value of the TCP Jacobian at ``q_arm`` (world-aligned; 0 at a singularity)."""
+        model, data = self._jac_model
+        J = pin.computeFrameJacobian(model, data, np.asarray(q_arm, float), self._jac_frame, pin.LOCAL_WORLD_ALIGNED)
+        return float(np.linalg.svd(J, compute_uv=False)[-1])
 
     def track(self, T_world_tcp: np.ndarray, q_arm: np.ndarray, q_full: np.ndarray, time_budget_s: float = 0.002) -> tuple[np.ndarray, bool]:
         """One local descent from ``q_arm`` to the exact pose (no restarts, no validity check): for

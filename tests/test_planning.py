@@ -1,0 +1,187 @@
+"""Motion plans: collision-free when replayed in MuJoCo (its own contacts, not the planner's checker),
+within every joint limit, straight where they should be, deterministic, and failing as typed results."""
+
+import mujoco
+import numpy as np
+import pytest
+
+from planning.collision_world import AttachedObject
+from planning.ik import Symmetry, ToolTarget
+from planning.ik.seeds import home_configuration
+from planning.motion import MotionPlanner, PlanRequest, PlanStatus
+from planning.retime import ArmLimits, limit_violations
+from planning.synthetic_scene import box_clutter, pick_targets
+from robot.transforms import T_from_xyz_rpy
+from robot.world import World
+
+
+@pytest.fixture(scope="module")
+def planner(cfg, robot_model):
+    return MotionPlanner(cfg, robot_model)
+
+
+@pytest.fixture(scope="module")
+def home(cfg, robot_model):
+    return home_configuration(robot_model, cfg)
+
+
+@pytest.fixture(scope="module")
+def clutter(cfg):
+    return box_clutter(cfg, 20, np.random.default_rng(7))
+
+
+@pytest.fixture(scope="module")
+def clutter_world(cfg, clutter):
+    return World.build(cfg, clutter.objects)
+
+
+def robot_contacts(world: World, traj, ignore_bodies=()) -> list[tuple[float, str, str]]:
+    """Replay the arm's samples kinematically in MuJoCo; every contact involving a robot geom."""
+    m, d = world.model, world.data
+    world.reset()
+    robot_bodies = {m.body(link.name).id for link in world.desc.links if link.shapes}
+    ignore = {m.body(b).id for b in ignore_bodies}
+    adr = [m.jnt_qposadr[m.joint(n).id] for n in traj.joint_names]
+    out = []
+    for t, q in zip(traj.t, traj.q):
+        d.qpos[adr] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        for c in d.contact[: d.ncon]:
+            b1, b2 = m.geom_bodyid[c.geom1], m.geom_bodyid[c.geom2]
+            if (b1 in robot_bodies or b2 in robot_bodies) and not ({b1, b2} & ignore) and c.dist < -1e-4:
+                out.append((float(t), m.geom(c.geom1).name, m.geom(c.geom2).name))
+    world.reset()
+    return out
+
+
+def _pick(planner, clutter, home, arm, k, approach=0.08, seed=0):
+    obj = clutter.objects[k]
+    T = pick_targets(obj, planner.robot.desc.tools[arm].kind)
+    return obj, planner.plan(PlanRequest(arm, home, target=T, approach=approach, cloud=clutter.cloud, seed=seed))
+
+
+def _reachable_objects(clutter, arm):
+    side = 1 if arm == "left" else -1
+    return [k for k, o in enumerate(clutter.objects) if 0.0 < side * o.T_world_object[1, 3] < 0.35]
+
+
+@pytest.mark.parametrize("arm", ["left", "right"])
+def test_pick_motions_are_collision_free_in_mujoco_and_within_limits(cfg, planner, home, clutter, clutter_world, arm):
+    limits = ArmLimits.of(planner.robot, arm, cfg.limits)
+    planned = 0
+    for k in _reachable_objects(clutter, arm)[:6]:
+        obj, res = _pick(planner, clutter, home, arm, k)
+        if not res.success:
+            assert res.stage in ("ik", "plan") and res.reason  # clutter can block a pick; it says why
+            continue
+        planned += 1
+        traj = res.trajectory
+        assert traj.arm == arm and traj.dt == pytest.approx(1 / cfg.sim.control_rate_hz)
+        assert limit_violations(traj, limits, cfg.limits.tolerance) == []
+        # Only the target may be touched (by the tool, at the end of the approach).
+        hits = robot_contacts(clutter_world, traj, ignore_bodies=[f"object_{obj.name}"])
+        assert hits == [], hits[:3]
+        # The tool ends where asked.
+        q_end = planner.robot.compose({arm: traj.q[-1]}, home)
+        T_end = planner.robot.fk(q_end, planner.robot.tcp_frame(arm))
+        assert np.linalg.norm(T_end[:3, 3] - res.T_world_tcp[:3, 3]) < 1e-3
+        assert set(res.timings_ms) >= {"ik", "plan", "timing", "total"}
+    assert planned >= 2
+
+
+def test_approach_is_a_straight_tool_line(cfg, planner, home, clutter, robot_model):
+    arm = "left"
+    for k in _reachable_objects(clutter, arm):
+        obj, res = _pick(planner, clutter, home, arm, k, approach=0.08)
+        if res.success:
+            break
+    else:
+        pytest.fail("no pick planned")
+    T_goal = res.T_world_tcp
+    z = T_goal[:3, 2]
+    P = np.array([robot_model.fk(robot_model.compose({arm: q}, home), "tcp_l")[:3, 3] for q in res.trajectory.q])
+    along = (T_goal[:3, 3] - P) @ z  # distance before the goal along the approach axis
+    last = (along >= -1e-6) & (along <= 0.08 - 0.01)  # the line's part away from the rounded corner
+    off = P[last] - (T_goal[:3, 3] - np.outer(along[last], z))
+    assert last.sum() > 5 and np.linalg.norm(off, axis=1).max() < 0.002
+
+
+def test_start_equals_goal_gives_a_trivial_trajectory(planner, home):
+    q_arm = home[planner.robot.q_indices("right")]
+    res = planner.plan(PlanRequest("right", home, q_goal=q_arm))
+    assert res.success, res.reason
+    assert len(res.trajectory) == 2 and not res.trajectory.qd.any()
+    np.testing.assert_array_equal(res.trajectory.q[0], q_arm)
+
+
+def test_unreachable_pose_fails_fast_with_a_typed_reason(planner, home):
+    res = planner.plan(PlanRequest("right", home, target=T_from_xyz_rpy([1.2, -0.9, 0.05], [np.pi, 0, 0])))
+    assert res.status is PlanStatus.OUT_OF_REACH and res.stage == "ik" and not res.success
+    assert "reach" in res.reason and res.trajectory is None
+    assert res.timings_ms["ik"] < 5.0
+
+
+def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, planner, home, robot_model):
+    """A wall of points between start and goal: the direct segment is blocked, RRTConnect finds a way."""
+    arm = "right"
+    q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
+    assert robot_model.within_limits(q_goal, arm)
+    q0 = home.copy()
+    a = robot_model.fk(q0, "tcp_r")[:3, 3]
+    b = robot_model.fk(robot_model.compose({arm: q_goal}, home), "tcp_r")[:3, 3]
+    mid = 0.5 * (a + b)
+    g = np.stack(np.meshgrid(np.linspace(-0.06, 0.06, 13), np.linspace(-0.06, 0.06, 13)), -1).reshape(-1, 2)
+    wall = np.column_stack([np.full(len(g), mid[0]), mid[1] + g[:, 0], mid[2] + g[:, 1]])
+    req = PlanRequest(arm, home, q_goal=q_goal, cloud=wall, seed=5)
+    first = planner.plan(req)
+    assert first.success, first.reason
+    assert len(first.path) > 2  # not the direct segment
+    again = planner.plan(req)
+    np.testing.assert_array_equal(first.path, again.path)
+    np.testing.assert_array_equal(first.trajectory.q, again.trajectory.q)
+    # The MuJoCo world has no such wall; check the planner's own world with a fresh checker instead.
+    checker = planner.world(wall, home).checker(arm)
+    for q in first.trajectory.q[::3]:
+        assert checker.arm_state_valid(home, q)
+
+
+def test_held_object_moves_with_the_tool(cfg, planner, home, robot_model):
+    """Lowering the tool: fine empty-handed, blocked by the table with a long box in the gripper."""
+    arm = "right"
+    T = T_from_xyz_rpy([0.40, -0.20, 0.11], [np.pi, 0, 0.0])
+    res = planner.plan(PlanRequest(arm, home, target=ToolTarget(T, Symmetry.NONE)))
+    assert res.success, res.reason
+    q_above = robot_model.compose({arm: res.q_goal}, home)
+    down = np.array([0.0, 0.0, -0.07])
+    assert planner.plan(PlanRequest(arm, q_above, stroke=down)).success
+    hanging = np.eye(4)
+    hanging[2, 3] = 0.05  # the box's centre 5 cm beyond the TCP, 10 cm tall: it reaches 1 cm below z = 0 at the bottom
+    held = AttachedObject(arm, (0.02, 0.02, 0.05), hanging)
+    blocked = planner.plan(PlanRequest(arm, q_above, stroke=down, attached=held))
+    assert blocked.status is PlanStatus.LINE_FAILED and "collision" in blocked.reason
+    lift = planner.plan(PlanRequest(arm, q_above, stroke=-down, attached=held))
+    assert lift.success, lift.reason
+
+
+def test_request_is_printable_and_bad_requests_are_results(planner, home):
+    T = T_from_xyz_rpy([0.4, 0.1, 0.05], [np.pi, 0, 0])
+    req = PlanRequest("left", home, target=T, approach=0.05, cloud=np.zeros((10, 3)), seed=3)
+    text = repr(req)
+    assert "arm=left" in text and "0.4" in text and "10 points" in text and "seed=3" in text
+    bad = planner.plan(PlanRequest("left", home, target=T, q_goal=np.zeros(7)))
+    assert bad.status is PlanStatus.BAD_REQUEST and "exactly one" in bad.reason
+    assert planner.plan(PlanRequest("middle", home, target=T)).status is PlanStatus.BAD_REQUEST
+
+
+def test_mujoco_replay_sees_what_an_unperceived_scene_hides(cfg, planner, home, clutter, clutter_world):
+    """Negative control of the replay check: planned without the cloud, a pick into a box touches it."""
+    arm = "left"
+    k = _reachable_objects(clutter, arm)[0]
+    obj = clutter.objects[k]
+    T = pick_targets(obj, "suction")
+    T[:3, 3] = obj.T_world_object[:3, 3]  # the cup in the middle of the box
+    res = planner.plan(PlanRequest(arm, home, target=T))  # no cloud: the planner sees an empty table
+    assert res.success, res.reason
+    hits = robot_contacts(clutter_world, res.trajectory)
+    assert any(f"object_{obj.name}" in a + b for _, a, b in hits)
