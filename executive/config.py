@@ -33,7 +33,9 @@ def _check(ok: bool, key: str, message: str) -> None:
 # Sections
 # ------------------------------------------------------------------------------------------------
 ToolKind = Literal["gripper", "suction"]
-BackendName = Literal["mujoco", "kinematic"]
+#: An arm backend name, validated against the registry in ``robot.backends.registry`` (which third
+#: parties may extend), so it is a plain string here.
+BackendName = str
 IKSolverName = Literal["placo", "pinocchio"]
 PlannerName = Literal["RRTConnect", "RRT", "RRTstar", "PRM", "KPIECE1", "BKPIECE1", "LBKPIECE1", "BITstar"]
 
@@ -68,6 +70,10 @@ class RobotConfig:
     home: HomeConfig
 
     def __post_init__(self):
+        from robot.backends.registry import backend_names  # light: names only, no simulator import
+
+        names = backend_names()
+        _check(self.backend in names, "backend", f"{self.backend!r} is not valid (valid: {', '.join(names)})")
         _check(0.003 <= self.suction_cup_radius <= 0.03, "suction_cup_radius", f"must be in [0.003, 0.03] m, got {self.suction_cup_radius}")
         _check(0.0 < self.suction_hold_force <= 100.0, "suction_hold_force", f"must be in (0, 100] N, got {self.suction_hold_force}")
         _check(0.0 < self.gripper_force <= 20.0, "gripper_force", f"must be in (0, 20] N (ABB's maximum), got {self.gripper_force}")
@@ -336,6 +342,11 @@ class PgsConfig:
     sim: SimConfig
     planning: PlanningConfig
     limits: LimitsConfig
+    control: ControlConfig
+    # --- scene ---
+    scene: SceneConfig
+    sensor: SensorConfig
+    # --- end scene ---
 
 
 # ------------------------------------------------------------------------------------------------
@@ -462,3 +473,234 @@ def load_config(path: str | Path | None = None, overrides: dict | None = None) -
 
 def dump_config(cfg: PgsConfig) -> str:
     return yaml.safe_dump(to_dict(cfg), sort_keys=False, default_flow_style=None, width=110)
+
+
+# --- backend ---
+@dataclass(frozen=True)
+class ServoConfig:
+    """The simulated arm controller (MuJoCo backend): joint position servos plus a model-based torque
+    feed-forward (the inverse dynamics of the reference), as an industrial controller has.
+
+    Gains per joint for the big axes (ABB 1, 2, 7, 3) and the wrist axes (4, 5, 6). ``armature`` is the
+    reflected rotor inertia [kg m^2] that keeps the stiff servos stable; ``damping`` the joint
+    friction [N m s/rad].
+    """
+
+    kp_big_nm_per_rad: float
+    kv_big_nms_per_rad: float
+    kp_wrist_nm_per_rad: float
+    kv_wrist_nms_per_rad: float
+    armature_big_kgm2: float
+    armature_wrist_kgm2: float
+    damping_nms_per_rad: float
+    feedforward: bool  # add the reference's inverse-dynamics torque and the servo's velocity term
+
+    def __post_init__(self):
+        for name in ("kp_big_nm_per_rad", "kp_wrist_nm_per_rad"):
+            v = getattr(self, name)
+            _check(1.0 <= v <= 1e5, name, f"must be in [1, 1e5] N m/rad, got {v}")
+        for name in ("kv_big_nms_per_rad", "kv_wrist_nms_per_rad"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1e4, name, f"must be in [0, 1e4] N m s/rad, got {v}")
+        for name in ("armature_big_kgm2", "armature_wrist_kgm2"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 10.0, name, f"must be in [0, 10] kg m^2, got {v}")
+        _check(0.0 <= self.damping_nms_per_rad <= 100.0, "damping_nms_per_rad",
+               f"must be in [0, 100] N m s/rad, got {self.damping_nms_per_rad}")
+
+
+@dataclass(frozen=True)
+class TrackingConfig:
+    """When a motion may start, counts as done, or is stopped (both backends).
+
+    A trajectory must start within ``start_tolerance_rad`` of the arm's joint positions. After its last
+    sample the motion is done once every joint is within ``settle_tolerance_rad`` of the goal and
+    slower than ``settle_speed_rad_s``; if that takes longer than ``settle_timeout_s`` it fails
+    (blocked). A joint error above ``collision_error_rad`` at any time stops the arm (ABB's motion
+    supervision: something is in the way); a stopped arm backs off along its path by ``backoff_s``
+    of the path's time, so nothing stays pressed.
+    """
+
+    start_tolerance_rad: float
+    settle_tolerance_rad: float
+    settle_speed_rad_s: float
+    settle_timeout_s: float
+    collision_error_rad: float
+    backoff_s: float
+
+    def __post_init__(self):
+        _check(0.0 < self.start_tolerance_rad <= 0.5, "start_tolerance_rad", f"must be in (0, 0.5] rad, got {self.start_tolerance_rad}")
+        _check(0.0 < self.settle_tolerance_rad <= 0.1, "settle_tolerance_rad", f"must be in (0, 0.1] rad, got {self.settle_tolerance_rad}")
+        _check(0.0 < self.settle_speed_rad_s <= 1.0, "settle_speed_rad_s", f"must be in (0, 1] rad/s, got {self.settle_speed_rad_s}")
+        _check(0.0 < self.settle_timeout_s <= 10.0, "settle_timeout_s", f"must be in (0, 10] s, got {self.settle_timeout_s}")
+        _check(self.settle_tolerance_rad < self.collision_error_rad <= 1.0, "collision_error_rad",
+               f"must be above settle_tolerance_rad and at most 1 rad, got {self.collision_error_rad}")
+        _check(0.0 <= self.backoff_s <= 2.0, "backoff_s", f"must be in [0, 2] s, got {self.backoff_s}")
+
+
+@dataclass(frozen=True)
+class GripperControlConfig:
+    """The parallel gripper in MuJoCo and how its sensor is read.
+
+    The two fingers are coupled (one motor, as on the SmartGripper) and driven by position servos
+    whose force is limited to the commanded grip force; once the fingers are blocked by an object they
+    hold it with that force. Pad contacts: ``friction`` (sliding) [-], ``solref`` [time constant s,
+    damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``. The width sensor reads "an object
+    between the fingers" when they stopped more than ``width_tolerance_m`` wider than commanded;
+    they count as stopped below ``stall_speed_m_s``.
+    """
+
+    kp_n_per_m: float
+    kv_ns_per_m: float
+    friction: float
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+    condim: int
+    width_tolerance_m: float
+    stall_speed_m_s: float
+
+    def __post_init__(self):
+        _check(10.0 <= self.kp_n_per_m <= 1e5, "kp_n_per_m", f"must be in [10, 1e5] N/m, got {self.kp_n_per_m}")
+        _check(0.0 <= self.kv_ns_per_m <= 1e3, "kv_ns_per_m", f"must be in [0, 1e3] N s/m, got {self.kv_ns_per_m}")
+        _check(0.05 <= self.friction <= 2.0, "friction", f"must be in [0.05, 2.0], got {self.friction}")
+        _check(0.0 < self.solref[0] <= 0.1 and 0.0 < self.solref[1] <= 10.0, "solref",
+               f"needs [time constant in (0, 0.1] s, damping ratio in (0, 10]], got {list(self.solref)}")
+        d0, d1, width = self.solimp
+        _check(0.0 < d0 <= d1 < 1.0 and 0.0 < width <= 0.05, "solimp",
+               f"needs [d0, dwidth, width] with 0 < d0 <= dwidth < 1 and width in (0, 0.05] m, got {list(self.solimp)}")
+        _check(self.condim in (1, 3, 4, 6), "condim", f"must be one of 1, 3, 4, 6, got {self.condim}")
+        _check(0.0 < self.width_tolerance_m <= 0.01, "width_tolerance_m", f"must be in (0, 0.01] m, got {self.width_tolerance_m}")
+        _check(0.0 < self.stall_speed_m_s <= 0.02, "stall_speed_m_s", f"must be in (0, 0.02] m/s, got {self.stall_speed_m_s}")
+
+
+@dataclass(frozen=True)
+class SuctionControlConfig:
+    """When the suction cup seals (both backends), probed on the cup rim.
+
+    ``rim_probes`` points on a circle of ``probe_radius_fraction`` x the cup radius are cast along the
+    cup axis; a seal forms only when every probe hits the same non-porous object within ``seal_gap_m``
+    of the cup face (the lip's reach), the hit points lie within ``flatness_m`` of their best-fit plane,
+    and that plane is tilted at most ``max_tilt_rad`` from the cup face. The adhesion actuator then
+    pulls with the hold force (robot.suction_hold_force) and nothing more. Cup contacts: ``solref``,
+    ``solimp`` as for the gripper pads.
+    """
+
+    rim_probes: int
+    probe_radius_fraction: float
+    seal_gap_m: float
+    flatness_m: float
+    max_tilt_rad: float
+    solref: tuple[float, float]
+    solimp: tuple[float, float, float]
+
+    def __post_init__(self):
+        _check(4 <= self.rim_probes <= 128, "rim_probes", f"must be in [4, 128], got {self.rim_probes}")
+        _check(0.5 <= self.probe_radius_fraction <= 1.0, "probe_radius_fraction", f"must be in [0.5, 1], got {self.probe_radius_fraction}")
+        _check(0.0 < self.seal_gap_m <= 0.01, "seal_gap_m", f"must be in (0, 0.01] m, got {self.seal_gap_m}")
+        _check(0.0 < self.flatness_m <= 0.005, "flatness_m", f"must be in (0, 0.005] m, got {self.flatness_m}")
+        _check(0.0 <= self.max_tilt_rad <= 0.8, "max_tilt_rad", f"must be in [0, 0.8] rad, got {self.max_tilt_rad}")
+        _check(0.0 < self.solref[0] <= 0.1 and 0.0 < self.solref[1] <= 10.0, "solref",
+               f"needs [time constant in (0, 0.1] s, damping ratio in (0, 10]], got {list(self.solref)}")
+        d0, d1, width = self.solimp
+        _check(0.0 < d0 <= d1 < 1.0 and 0.0 < width <= 0.05, "solimp",
+               f"needs [d0, dwidth, width] with 0 < d0 <= dwidth < 1 and width in (0, 0.05] m, got {list(self.solimp)}")
+
+
+@dataclass(frozen=True)
+class ControlConfig:
+    """The arm backends: servo gains, motion supervision, gripper and suction models."""
+
+    servo: ServoConfig
+    tracking: TrackingConfig
+    gripper: GripperControlConfig
+    suction: SuctionControlConfig
+
+# --- scene ---
+@dataclass(frozen=True)
+class FamilyWeightsConfig:
+    """Relative frequency [-] of each object-library family in random scenes (0 leaves it out)."""
+
+    small_thin: float
+    wide_flat: float
+    porous: float
+    medium: float
+    heavy: float
+
+    def __post_init__(self):
+        values = [getattr(self, f.name) for f in dataclasses.fields(self)]
+        for f, v in zip(dataclasses.fields(self), values):
+            _check(0.0 <= v <= 100.0, f.name, f"must be in [0, 100], got {v}")
+        _check(sum(values) > 0.0, "small_thin", "at least one family weight must be positive")
+
+
+@dataclass(frozen=True)
+class SettleConfig:
+    """Dropping a scene in MuJoCo until it is at rest (free bodies only; the arms hold home)."""
+
+    timestep: float  # [s] physics step while settling (the world's own step is restored afterwards)
+    min_time: float  # [s] simulated before rest is tested
+    max_time: float  # [s] simulated at most per round
+    rest_speed: float  # [m/s] every object slower than this (linear) ...
+    rest_angular_speed: float  # [rad/s] ... and than this (angular) ...
+    rest_time: float  # [s] ... for this long counts as at rest
+    redrop_rounds: int  # times an object that fell off the table is dropped again at a free spot
+
+    def __post_init__(self):
+        _check(1e-4 <= self.timestep <= 0.01, "timestep", f"must be in [1e-4, 0.01] s, got {self.timestep}")
+        _check(0.0 <= self.min_time <= self.max_time, "min_time", "must be in [0, max_time] s")
+        _check(0.05 <= self.max_time <= 30.0, "max_time", f"must be in [0.05, 30] s, got {self.max_time}")
+        _check(0.0 < self.rest_speed <= 0.5, "rest_speed", f"must be in (0, 0.5] m/s, got {self.rest_speed}")
+        _check(0.0 < self.rest_angular_speed <= 10.0, "rest_angular_speed", f"must be in (0, 10] rad/s, got {self.rest_angular_speed}")
+        _check(0.0 <= self.rest_time <= 5.0, "rest_time", f"must be in [0, 5] s, got {self.rest_time}")
+        _check(0 <= self.redrop_rounds <= 20, "redrop_rounds", f"must be in [0, 20], got {self.redrop_rounds}")
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Random cluttered scenes (``robot.scene.random_scene``) and scene loading.
+
+    Object centres are sampled over the table but only where an arm can act: within ``reach_radius``
+    [m] of either shoulder (world xy of the shoulder axes; the envelope of the reach analysis, see
+    ``benchmarks/results/reach_analysis.json`` and ``docs/reach_map.png``).
+    """
+
+    objects: int  # default number of objects in a random scene
+    family_weights: FamilyWeightsConfig
+    shoulder_left_xy: tuple[float, float]  # [m] world xy of the left shoulder (joint 1 axis)
+    shoulder_right_xy: tuple[float, float]  # [m]
+    reach_radius: float  # [m] object centres lie within this of at least one shoulder
+    edge_margin: float  # [m] least distance of an object centre from the table edge
+    cluster_probability: float  # [-] chance that an object is placed against one already placed
+    drop_clearance: float  # [m] vertical gap between an object and what lies under it when dropped
+    max_tilt: float  # [rad] random tilt of an object from its resting orientation when dropped
+    coacd_threshold: float  # [-] concavity threshold of the convex decomposition of mesh files
+    settle: SettleConfig
+
+    def __post_init__(self):
+        _check(1 <= self.objects <= 60, "objects", f"must be in [1, 60], got {self.objects}")
+        _check(0.1 <= self.reach_radius <= 1.5, "reach_radius", f"must be in [0.1, 1.5] m, got {self.reach_radius}")
+        _check(0.0 <= self.edge_margin <= 0.2, "edge_margin", f"must be in [0, 0.2] m, got {self.edge_margin}")
+        _check(0.0 <= self.cluster_probability <= 1.0, "cluster_probability", f"must be in [0, 1], got {self.cluster_probability}")
+        _check(0.0 <= self.drop_clearance <= 0.2, "drop_clearance", f"must be in [0, 0.2] m, got {self.drop_clearance}")
+        _check(0.0 <= self.max_tilt <= 1.6, "max_tilt", f"must be in [0, 1.6] rad, got {self.max_tilt}")
+        _check(0.005 <= self.coacd_threshold <= 1.0, "coacd_threshold", f"must be in [0.005, 1] , got {self.coacd_threshold}")
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """From the overhead depth image to the scene point cloud (``perception.sensor.DepthSensor``).
+
+    The camera itself (pose, resolution, field of view, range, noise) is ``world.camera``.
+    """
+
+    cloud_points: int  # points in the down-sampled cloud (farthest point sampling)
+    crop_z: tuple[float, float]  # [m] world z range kept: the table volume (table top is z = 0)
+    crop_margin: float  # [m] kept beyond the table's edges in x and y (negative: inside)
+    fps_bucket_height: int  # [-] kd-tree height of fpsample's bucket sampler (speed vs. exactness)
+
+    def __post_init__(self):
+        _check(1 <= self.cloud_points <= 1_000_000, "cloud_points", f"must be in [1, 1000000], got {self.cloud_points}")
+        _check(len(self.crop_z) == 2 and self.crop_z[0] < self.crop_z[1], "crop_z", f"needs [z_min, z_max] with z_min < z_max, got {list(self.crop_z)}")
+        _check(-0.1 <= self.crop_margin <= 0.2, "crop_margin", f"must be in [-0.1, 0.2] m, got {self.crop_margin}")
+        _check(1 <= self.fps_bucket_height <= 16, "fps_bucket_height", f"must be in [1, 16], got {self.fps_bucket_height}")
+# --- end scene ---

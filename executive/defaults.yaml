@@ -17,9 +17,9 @@ world:
   # The wide table: sized from the reach analysis (benchmarks/reach_analysis.py, picture in the
   # README): a centre band both arms reach top-down, a band on each side only that side's arm
   # reaches, and outer strips that only a tilted push stroke reaches.
-  table: {size: [0.42, 1.36], center: [0.36, 0.0], thickness: 0.04, friction: 0.8}
+  table: {size: [0.36, 1.20], center: [0.37, 0.0], thickness: 0.04, friction: 0.8}
   camera:
-    position: [0.60, 0.0, 1.30]    # [m] above the table top, looking straight down
+    position: [0.62, 0.0, 1.30]    # [m] above the table top, looking straight down
     resolution: [1032, 772]        # [px] PhoXi M native
     fovy_deg: 45.0                 # [deg] across the 772 rows
     near: 0.3
@@ -84,3 +84,57 @@ planning:
     max_deviation: 0.01            # [rad] smoothed path vs planned polyline
 
 limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0, tolerance: 0.001}
+
+# --- backend ---
+control:
+  # Arm joint servos of the simulated controller (MuJoCo backend), plus the inverse-dynamics torque
+  # feed-forward of the reference: the TCP tracks jerk-limited trajectories within a fraction of a mm.
+  servo: {kp_big_nm_per_rad: 3000.0, kv_big_nms_per_rad: 120.0, kp_wrist_nm_per_rad: 600.0,
+          kv_wrist_nms_per_rad: 15.0, armature_big_kgm2: 0.1, armature_wrist_kgm2: 0.02,
+          damping_nms_per_rad: 0.5, feedforward: true}
+  # Motion supervision (both backends): start within 0.02 rad of the arm; done when within 1 mrad
+  # and below 0.02 rad/s after the last sample (at most 0.5 s later, else blocked); a joint error
+  # above 3 mrad (the servos track within ~0.05 mrad) means something is in the way: the arm stops
+  # and backs off along its path by 0.15 s of it.
+  tracking: {start_tolerance_rad: 0.02, settle_tolerance_rad: 0.001, settle_speed_rad_s: 0.02,
+             settle_timeout_s: 0.5, collision_error_rad: 0.003, backoff_s: 0.15}
+  # Coupled fingers, force-limited position servos; pad contacts (stiff, elliptic cones are on).
+  gripper: {kp_n_per_m: 2000.0, kv_ns_per_m: 40.0, friction: 0.8, solref: [0.004, 1.0],
+            solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002}
+  # Suction seal probe on the rim: 16 rays at 0.9 x the cup radius, all on one non-porous object,
+  # within 1 mm of the cup face (the lip's reach), planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
+  suction: {rim_probes: 16, probe_radius_fraction: 0.9, seal_gap_m: 0.001, flatness_m: 0.0005,
+            max_tilt_rad: 0.26, solref: [0.004, 1.0], solimp: [0.95, 0.99, 0.001]}
+
+# --- scene ---
+scene:
+  objects: 14                      # default object count of a random scene (the paper: 14, 17, 20)
+  # Relative frequency of each object-library family (`pgs objects` lists them).
+  family_weights: {small_thin: 1.0, wide_flat: 1.0, porous: 0.8, medium: 1.0, heavy: 0.3}
+  # Object centres lie within reach_radius of a shoulder (joint-1 axis, yumi.yaml). From
+  # benchmarks/results/reach_analysis.json: the one-arm top-down bands end 0.49-0.54 m from the
+  # shoulder, the tilted-push strip 0.52-0.59 m; 0.55 m keeps every centre where some tool can act
+  # and leaves out the far corners.
+  shoulder_left_xy: [0.054, 0.0725]   # [m]
+  shoulder_right_xy: [0.054, -0.0725] # [m]
+  reach_radius: 0.55               # [m]
+  edge_margin: 0.03                # [m] object centre to table edge, at least
+  cluster_probability: 0.45        # [-] chance to drop an object against (or onto) one already placed
+  drop_clearance: 0.004            # [m] gap under an object when it is dropped
+  max_tilt: 0.15                   # [rad] random tilt from the resting orientation when dropped
+  coacd_threshold: 0.05            # [-] convex decomposition of `shape: mesh` files (cached)
+  settle:
+    timestep: 0.0015               # [s] (3 steps per contact time constant of objects, robot.objects)
+    min_time: 0.15                 # [s] simulated before rest is tested
+    max_time: 3.0                  # [s] per round
+    rest_speed: 0.01               # [m/s]
+    rest_angular_speed: 0.2        # [rad/s]
+    rest_time: 0.06                # [s] below both speeds this long = at rest
+    redrop_rounds: 3               # an object that fell off the table is dropped again (seeded)
+
+sensor:
+  cloud_points: 16384              # farthest-point down-sampling of the table-volume cloud
+  crop_z: [-0.005, 0.30]           # [m] world z kept (the table top is z = 0)
+  crop_margin: 0.0                 # [m] kept beyond the table edges in x and y
+  fps_bucket_height: 7             # fpsample bucket kd-tree height (7: fast, near-exact)
+# --- end scene ---

@@ -18,7 +18,7 @@ from executive.config import PgsConfig
 from robot.objects import ObjectRecord, SceneObject, add_object, body_name
 from robot.transforms import matrix_to_quat_wxyz, rot_z
 from robot.yumi.description import ARMS, RobotDescription, build_description
-from robot.yumi.mjcf import add_robot
+from robot.yumi.mjcf import Actuation, add_robot
 
 OVERHEAD_CAMERA = "overhead"
 VIEW_CAMERA = "view"
@@ -84,6 +84,9 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
     top = _box(wb, TABLE_GEOM, [(TABLE_BACK_X + x1) / 2, (y0 + y1) / 2, -t.thickness / 2],
                [(x1 - TABLE_BACK_X) / 2, (y1 - y0) / 2, t.thickness / 2], [0.55, 0.45, 0.35, 1.0])
     top.friction = np.array([t.friction, 0.005, 0.0001])
+    # A stiff table top (the default contact is soft for light objects: a 70 g box pressed with 25 N
+    # sank 3 mm); its solref/solimp win over the objects' when mixed.
+    top.solref, top.solimp, top.solmix = np.array([0.004, 1.0]), np.array([0.95, 0.99, 0.001, 0.5, 2.0]), 1000.0
     # The clearing area, drawn on the table top (visual only).
     _box(wb, "clearing_area", [t.center[0], t.center[1], 0.0002], [t.size[0] / 2, t.size[1] / 2, 0.0002],
          [0.82, 0.8, 0.74, 1.0], contype=0, conaffinity=0, group=1)
@@ -116,7 +119,7 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
     target.name = "clearing_target"
     target.pos = np.array([t.center[0], t.center[1], 0.1])
 
-    add_robot(spec, desc)
+    add_robot(spec, desc, Actuation.from_control(cfg.control))
     key = spec.add_key()
     key.name = "home"
     return spec
@@ -165,7 +168,7 @@ class World:
         spec: mujoco.MjSpec | None = None,
         desc: RobotDescription | None = None,
     ) -> "World":
-        """Compile the world with ``objects`` (primitive shapes) added as free bodies."""
+        """Compile the world with ``objects`` (primitives or meshes, see ``robot.objects``) added as free bodies."""
         desc = desc or description_from_config(cfg)
         spec = spec or build_world_spec(cfg, desc)
         for obj in objects:
@@ -181,8 +184,9 @@ class World:
         mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
         mujoco.mj_forward(model, data)
         records = {
-            o.name: ObjectRecord(o.name, body_name(o.name), o.porous, o.family, float(model.body(body_name(o.name)).mass[0]))
-            for o in objects
+            o.name: ObjectRecord(o.name, body_name(o.name), o.porous, o.family, float(model.body(body_name(o.name)).mass[0]),
+                                 index=i, scene_object=o)
+            for i, o in enumerate(objects)
         }
         return cls(cfg, desc, spec, model, data, records)
 
