@@ -383,6 +383,44 @@ class ArmChecker:
         return self.first_invalid(q_base, inner) < 0
 
 
+class ZonedChecker(ArmChecker):
+    """``near`` where the arm's TCP is within ``distance`` [m] of ``center`` (the end of a motion into
+    contact), ``far`` elsewhere: the same interface as :class:`ArmChecker`."""
+
+    def __init__(self, far: ArmChecker, near: ArmChecker, center: np.ndarray, distance: float):
+        self.far, self.near = far, near
+        self.center, self.distance = np.asarray(center, float), float(distance)
+        self.world, self.arm, self.robot, self.model = far.world, far.arm, far.robot, far.model
+        self.q_idx = far.q_idx
+        self.data = far.model.createData()
+        self._tcp = far.robot.frame_id(far.robot.tcp_frame(far.arm))
+        self.checks = 0
+
+    def _checker(self, q_full: np.ndarray) -> ArmChecker:
+        pin.forwardKinematics(self.model, self.data, q_full)
+        p = pin.updateFramePlacement(self.model, self.data, self._tcp).translation
+        return self.near if float(np.linalg.norm(p - self.center)) <= self.distance else self.far
+
+    @property
+    def n_pairs(self) -> int:
+        return self.far.n_pairs
+
+    def is_valid(self, q_full: np.ndarray) -> bool:
+        self.checks += 1
+        return self._checker(q_full).is_valid(q_full)
+
+    def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
+        return self._checker(np.asarray(q_full, float)).collisions(q_full)
+
+    def first_invalid(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
+        q = np.array(q_base, dtype=float)
+        for i in (range(len(Q_arm)) if order is None else order):
+            q[self.q_idx] = Q_arm[i]
+            if not self.is_valid(q):
+                return int(i)
+        return -1
+
+
 def bisection_order(n: int) -> np.ndarray:
     """The integers 1..n ordered coarse to fine (midpoint first, then quarter points, ...)."""
     if n <= 0:

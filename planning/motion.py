@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from executive.config import PgsConfig
 from planning.cartesian import check_line, tool_line
-from planning.collision_world import AllowedRegion, ArmChecker, AttachedObject, CollisionWorld
+from planning.collision_world import AllowedRegion, ArmChecker, AttachedObject, CollisionWorld, ZonedChecker
 from planning.ik import RestartingIK, make_ik_solver
 from planning.ik.result import IKResult, IKStatus
 from planning.ik.seeds import SeedLibrary
@@ -269,7 +269,13 @@ class MotionPlanner:
         if request.stroke is not None:
             waypoints = line_waypoints
         else:
-            path = JointPlanner(transit, cfg.planning.planner).plan(q_start, q_arm0, q_pre, seed=request.seed)
+            checker = transit
+            if request.target is not None:
+                # The goal may touch the target: near it the target's neighbourhood is allowed.
+                near = self._near_checker(request, world, transit, T_reached[:3, 3])
+                if near is not transit:
+                    checker = ZonedChecker(transit, near, T_reached[:3, 3], cfg.planning.collision.allow_distance)
+            path = JointPlanner(checker, cfg.planning.planner).plan(q_start, q_arm0, q_pre, seed=request.seed)
             if not path.success:
                 timings["plan"] = (time.perf_counter() - t_plan) * 1000.0
                 status = PlanStatus.START_IN_COLLISION if path.status is PathStatus.START_INVALID else PlanStatus.NO_PATH

@@ -10,6 +10,7 @@ import pytest
 from executive.cli import main
 from planning.synthetic_scene import box_clutter
 from planning.trajectory import Trajectory
+from replay import robot_contacts
 
 
 def run(capsys, *argv):
@@ -63,9 +64,33 @@ def test_bad_input_exits_2_with_one_line(capsys, tmp_path, argv, message):
     assert len(lines) == 1 and lines[0].startswith("pgs: error: ") and message in lines[0]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is not None, reason="robot.scene is in this build")
-def test_scene_without_the_scene_module_says_what_to_use(capsys, tmp_path):
+SCENE = """objects:
+  - {name: wall, shape: box, size: [0.05, 0.30, 0.25], pose: {xyz: [0.40, -0.10, 0.125], rpy: [0, 0, 0]}}
+  - {name: cube, shape: box, size: [0.04, 0.04, 0.04], pose: {xyz: [0.40, -0.35, 0.02], rpy: [0, 0, 0]}}
+settle: false
+"""
+
+
+@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is None, reason="robot.scene is not in this build")
+def test_plan_avoids_what_the_sensor_sees_of_a_scene(capsys, tmp_path):
+    """A tall wall between home and the target: planned without it the tool would cross it."""
     scene = tmp_path / "scene.yaml"
-    scene.write_text("objects: []\n")
-    code, _, err = run(capsys, "plan", "--arm", "right", "--to", "0.4 -0.2 0.05 3.14 0 0", "--scene", scene, "--out", tmp_path)
-    assert code == 2 and "--cloud" in err
+    scene.write_text(SCENE)
+    to = "0.40 -0.35 0.06 3.14159 0 0"
+    code, _, err = run(capsys, "plan", "--arm", "right", "--to", to, "--scene", scene, "--out", tmp_path / "a")
+    assert code == 0, err
+    traj = Trajectory.load(tmp_path / "a" / "trajectory.json")
+    from executive.config import load_config
+    from robot.scene import build_scene_world, load_scene
+
+    world = build_scene_world(load_config(), load_scene(scene))
+    assert robot_contacts(world, traj, ignore_bodies=["object_cube"]) == []
+    # Negative control: planned on the empty table, the same motion goes through the wall.
+    code, _, err = run(capsys, "plan", "--arm", "right", "--to", to, "--out", tmp_path / "blind")
+    assert code == 0, err
+    blind = Trajectory.load(tmp_path / "blind" / "trajectory.json")
+    assert any("object_wall" in a + b for _, a, b in robot_contacts(world, blind))
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("objects: [{name: a, shape: blob, size: [0.1], pose: {xyz: [0.4, 0, 0.05]}}]\n")
+    code, _, err = run(capsys, "plan", "--arm", "right", "--to", to, "--scene", bad, "--out", tmp_path / "b")
+    assert code == 2 and len(err.strip().splitlines()) == 1

@@ -27,7 +27,8 @@ def _floats(text: str, n: int, flag: str, sep: str | None) -> np.ndarray:
     return values
 
 
-def _scene_cloud(args, cfg) -> np.ndarray | None:
+def _scene_cloud(args, cfg):
+    """(cloud or None, the config with the scene's table when it has one)."""
     if args.scene is not None and args.cloud is not None:
         raise UsageError("give --scene or --cloud, not both")
     if args.cloud is not None:
@@ -40,19 +41,24 @@ def _scene_cloud(args, cfg) -> np.ndarray | None:
             raise UsageError(f"{args.cloud}: cannot read the cloud ({e})") from None
         if points.ndim != 2 or points.shape[1] != 3:
             raise UsageError(f"{args.cloud}: 'points' must be N x 3, got shape {points.shape}")
-        return points
+        return points, cfg
     if args.scene is None:
-        return None
+        return None, cfg
     try:
         from perception.sensor import DepthSensor
-        from robot.scene import build_scene_world, load_scene
+        from robot.scene import build_scene_world, config_for_scene, load_scene
     except ImportError:
         raise UsageError("--scene needs robot.scene and perception.sensor, which this build lacks; "
                          "pass the scene's cloud with --cloud FILE.npz") from None
-    scene = load_scene(args.scene)
+    try:
+        scene = load_scene(args.scene, cfg)
+    except OSError as e:
+        raise UsageError(f"{args.scene}: cannot read scene file ({e.strerror})") from None
+    cfg = config_for_scene(cfg, scene)
     world = build_scene_world(cfg, scene, rng=np.random.default_rng(args.seed))
-    capture = DepthSensor(world, cfg).capture(rng=np.random.default_rng(args.seed))
-    return np.asarray(capture.cloud, dtype=float)
+    with DepthSensor(world, cfg) as sensor:
+        capture = sensor.capture(rng=np.random.default_rng(args.seed))
+    return np.asarray(capture.cloud, dtype=float), cfg
 
 
 def cmd_plan(args) -> int:
@@ -64,7 +70,7 @@ def cmd_plan(args) -> int:
     target = _floats(args.to, 6, "--to", None)
     if args.approach < 0:
         raise UsageError(f"--approach must be >= 0 m, got {args.approach}")
-    cloud = _scene_cloud(args, cfg)
+    cloud, cfg = _scene_cloud(args, cfg)
     planner = MotionPlanner(cfg)
     robot = planner.robot
     q_start = home_configuration(robot, cfg)

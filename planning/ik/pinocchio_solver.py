@@ -16,7 +16,7 @@ from scipy.linalg.lapack import dposv
 
 from executive.config import IKConfig
 from planning.ik.seeds import SeedLibrary
-from planning.ik.solver import RestartingIK, Validity
+from planning.ik.solver import RestartingIK, Validity, ik_settings
 from planning.ik.targets import Goal, Symmetry
 from robot.model import RobotModel
 from robot.yumi.description import Arm
@@ -51,12 +51,17 @@ class PinocchioIK(RestartingIK):
         self,
         robot: RobotModel,
         arm: Arm,
-        settings: IKConfig,
+        settings: IKConfig | None = None,
         symmetry: Symmetry = Symmetry.NONE,
         library: SeedLibrary | None = None,
         is_valid: Validity | None = None,
+        **overrides,
     ):
-        super().__init__(robot, arm, settings, symmetry, library, is_valid)
+        """``settings`` default to the shipped ``planning.ik``; keyword ``overrides`` replace single
+        fields (``time_budget_s`` [s] stands for ``time_budget_ms``), e.g.
+        ``PinocchioIK(robot, "right", time_budget_s=0.5, is_valid=check)``."""
+        super().__init__(robot, arm, ik_settings(settings, **overrides), symmetry, library, is_valid)
+        settings = self.settings
         self.model = reduced_arm_model(robot, arm)
         self.data = self.model.createData()
         self.frame_id = self.model.getFrameId(robot.tcp_frame(arm))

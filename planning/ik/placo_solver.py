@@ -23,7 +23,7 @@ from executive.config import IKConfig
 from planning.cache import content_hash, planning_cache_path
 from planning.collision_pairs import never_colliding_pairs
 from planning.ik.seeds import SeedLibrary
-from planning.ik.solver import RestartingIK, Validity
+from planning.ik.solver import RestartingIK, Validity, ik_settings
 from planning.ik.targets import Goal, Symmetry
 from robot.model import RobotModel
 from robot.yumi.description import Arm
@@ -89,13 +89,15 @@ class PlacoIK(RestartingIK):
         self,
         robot: RobotModel,
         arm: Arm,
-        settings: IKConfig,
+        settings: IKConfig | None = None,
         symmetry: Symmetry = Symmetry.NONE,
         library: SeedLibrary | None = None,
         is_valid: Validity | None = None,
         sample_pairs: int = 0,
+        **overrides,
     ):
-        super().__init__(robot, arm, settings, symmetry, library, is_valid)
+        super().__init__(robot, arm, ik_settings(settings, **overrides), symmetry, library, is_valid)
+        settings = self.settings
         with _quiet_native_output():  # PlaCo prints the pairs in collision at the neutral pose (the arms cross there)
             self.wrapper = placo.RobotWrapper(str(placo_urdf(robot, arm, sample_pairs)))
         names = list(self.wrapper.joint_names())

@@ -35,6 +35,19 @@ NEAR_SEED_DISTANCE = 0.05
 NEAR_SEED_ANGLE = 0.5
 
 
+def ik_settings(settings: IKConfig | None = None, **overrides) -> IKConfig:
+    """``settings`` (default: the shipped ``planning.ik``) with single fields replaced; ``time_budget_s``
+    [s] may stand for ``time_budget_ms``."""
+    from dataclasses import replace
+
+    from executive.config import load_config
+
+    settings = settings or load_config().planning.ik
+    if "time_budget_s" in overrides:
+        overrides["time_budget_ms"] = 1000.0 * overrides.pop("time_budget_s")
+    return replace(settings, **overrides) if overrides else settings
+
+
 class IKSolver(Protocol):
     arm: Arm
 
