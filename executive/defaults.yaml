@@ -59,7 +59,7 @@ planning:
     table_clearance: 0.004         # [m] cloud points lower than this are table, covered by the table box
     padding: 0.005                 # [m] margin to the table, bins and scene
     robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
-    allow_radius: 0.05             # [m] target neighbourhood (horizontal radius) the tool may touch ...
+    allow_radius: 0.07             # [m] target neighbourhood (horizontal radius) the tool may touch (covers the gripper housing) ...
     allow_distance: 0.06           # [m] ... during the last centimetres of an approach (fingers reach 22 mm past the TCP)
     sample_pairs: 4000             # random configurations per arm to find never-colliding link pairs
   reachability:

@@ -210,7 +210,15 @@ class CollisionWorld:
         key = (arm, _region_key(allow), _attached_key(attached))
         cache = self.__dict__.setdefault("_checkers", {})
         if key not in cache:
-            cache[key] = ArmChecker(self, arm, allow, attached)
+            if allow is None or self.octree is None:
+                cache[key] = ArmChecker(self, arm, None, attached)
+            else:
+                # Everything but the tool against the scene (shared by every target), and the tool
+                # against the scene outside the allowed region (small, built per target).
+                rest_key = (arm, "no_tool_scene", _attached_key(attached))
+                if rest_key not in cache:
+                    cache[rest_key] = ArmChecker(self, arm, None, attached, part="no_tool_scene")
+                cache[key] = CompositeChecker(cache[rest_key], ArmChecker(self, arm, allow, attached, part="tool_scene"))
         return cache[key]
 
 
@@ -253,29 +261,38 @@ class ArmChecker:
     obstacles at the pose it gives them.
     """
 
-    def __init__(self, world: CollisionWorld, arm: Arm, allow: AllowedRegion | None, attached: AttachedObject | None):
-        self.world, self.arm, self.allow, self.attached = world, arm, allow, attached
+    def __init__(self, world: CollisionWorld, arm: Arm, allow: AllowedRegion | None, attached: AttachedObject | None,
+                 part: str = "all"):
+        """``part``: ``all`` (everything), ``no_tool_scene`` (all but the tool / held object against the
+        scene) or ``tool_scene`` (only the tool / held object against the scene outside ``allow``)."""
+        self.world, self.arm, self.allow, self.attached, self.part = world, arm, allow, attached, part
         robot = world.robot
         self.robot = robot
         self.model = robot.model
         self.data = robot.model.createData()
+        table = robot_pair_table(robot, world.never_colliding)
+        moving, tool = table.moving[arm], table.tool[arm]
         gm = pin.GeometryModel()
-        shapes = world.shapes
+        all_shapes = world.shapes
+        keep = sorted(tool) if part == "tool_scene" else list(range(len(all_shapes)))
+        index = {k: i for i, k in enumerate(keep)}  # shape index -> geometry id
+        shapes = [all_shapes[k] for k in keep]
         add_robot_geometries(robot, gm, shapes)
         self.names: list[str] = [s.name for s in shapes]
         env_ids: list[int] = []
         pad = world.settings.padding
-        for name, center, half in world.static:
-            # Grown by the padding (broad phase ignores security margins); the octree's voxels already
-            # over-approximate the points by up to one leaf.
-            box = coal.Box(*(2 * (half + pad)))
-            env_ids.append(gm.addGeometryObject(pin.GeometryObject(name, 0, 0, pin.SE3(np.eye(3), center), box)))
-            self.names.append(name)
+        if part != "tool_scene":
+            for name, center, half in world.static:
+                # Grown by the padding (broad phase ignores security margins); the octree's voxels already
+                # over-approximate the points by up to one leaf.
+                box = coal.Box(*(2 * (half + pad)))
+                env_ids.append(gm.addGeometryObject(pin.GeometryObject(name, 0, 0, pin.SE3(np.eye(3), center), box)))
+                self.names.append(name)
         scene_id = allowed_id = attached_id = None
-        if world.octree is not None:
+        if world.octree is not None and part != "tool_scene":
             scene_id = gm.addGeometryObject(pin.GeometryObject("scene", 0, 0, pin.SE3.Identity(), world.octree))
             self.names.append("scene")
-        if allow is not None and world.octree is not None:
+        if part == "tool_scene" and allow is not None and world.octree is not None:
             # The tool only nears the allowed region's points while it is within its reach of the
             # region: its octree holds the other points within that distance (cheap to build).
             rest = world.points[allow.nearby(world.points, world.tool_reach + world.settings.allow_distance)
@@ -294,30 +311,24 @@ class ArmChecker:
                 "held_object", frame.parentJoint, tcp, placement, coal.Box(*(2 * half))))
             self.names.append("held_object")
 
-        table = robot_pair_table(robot, world.never_colliding)
-        moving, tool = table.moving[arm], table.tool[arm]
-        pairs: list[tuple[int, int]] = list(table.pairs[arm])
-        for i in moving:
-            for e in env_ids:
-                pairs.append((i, e))
-            if scene_id is not None:
-                if i in tool and allow is not None:
-                    if allowed_id is not None:
-                        pairs.append((i, allowed_id))
-                else:
-                    pairs.append((i, scene_id))
-        if attached_id is not None:
-            held_arm_tool = table.tool[attached.arm]
-            for k in range(len(shapes)):
-                if k not in held_arm_tool:
-                    pairs.append((attached_id, k))
-            for e in env_ids:
-                pairs.append((attached_id, e))
-            if allow is not None:
-                if allowed_id is not None:
+        pairs: list[tuple[int, int]] = []
+        if part == "tool_scene":
+            if allowed_id is not None:
+                pairs += [(index[i], allowed_id) for i in sorted(tool)]
+                if attached_id is not None:
                     pairs.append((attached_id, allowed_id))
-            elif scene_id is not None:
-                pairs.append((attached_id, scene_id))
+        else:
+            pairs += list(table.pairs[arm])
+            for i in moving:
+                pairs += [(i, e) for e in env_ids]
+                if scene_id is not None and not (part == "no_tool_scene" and i in tool):
+                    pairs.append((i, scene_id))
+            if attached_id is not None:
+                held_arm_tool = table.tool[attached.arm]
+                pairs += [(attached_id, k) for k in range(len(shapes)) if k not in held_arm_tool]
+                pairs += [(attached_id, e) for e in env_ids]
+                if scene_id is not None and part == "all":
+                    pairs.append((attached_id, scene_id))
         n = gm.ngeoms
         active = np.zeros((n, n), dtype=bool)
         for a, b in pairs:
@@ -381,6 +392,38 @@ class ArmChecker:
         if check_ends:
             inner = np.vstack([qa, qb, inner])
         return self.first_invalid(q_base, inner) < 0
+
+
+class CompositeChecker(ArmChecker):
+    """Valid where every part is (parts of one arm's checks split for reuse): the ArmChecker interface."""
+
+    def __init__(self, *parts: ArmChecker):
+        self.parts = parts
+        first = parts[0]
+        self.world, self.arm, self.robot, self.model = first.world, first.arm, first.robot, first.model
+        self.allow = next((p.allow for p in parts if p.allow is not None), None)
+        self.attached = first.attached
+        self.q_idx = first.q_idx
+        self.checks = 0
+
+    @property
+    def n_pairs(self) -> int:
+        return sum(p.n_pairs for p in self.parts)
+
+    def is_valid(self, q_full: np.ndarray) -> bool:
+        self.checks += 1
+        return all(p.is_valid(q_full) for p in self.parts)
+
+    def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
+        return [hit for p in self.parts for hit in p.collisions(q_full)]
+
+    def first_invalid(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
+        q = np.array(q_base, dtype=float)
+        for i in (range(len(Q_arm)) if order is None else order):
+            q[self.q_idx] = Q_arm[i]
+            if not self.is_valid(q):
+                return int(i)
+        return -1
 
 
 class ZonedChecker(ArmChecker):

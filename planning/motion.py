@@ -282,8 +282,7 @@ class MotionPlanner:
                 return _fail(status, "plan", path.reason, timings, q_goal=q_goal, ik=ik_result, T_world_tcp=T_reached)
             waypoints = path.waypoints
             if line_waypoints is not None:
-                tol = REDUCE_FRACTION * cfg.planning.timing.max_deviation
-                waypoints = np.vstack([waypoints, reduce_waypoints(line_waypoints, tol)[1:]])
+                waypoints = np.vstack([waypoints, line_waypoints[1:]])
         timings["plan"] = (time.perf_counter() - t_plan) * 1000.0
 
         # ---- timing
@@ -352,6 +351,8 @@ class MotionPlanner:
                 continue
             W = line.waypoints[::-1]  # pre-pose -> goal
             dist = line.length - line.distances[::-1]  # distance from the pre-pose
+            keep = reduce_waypoints(W, REDUCE_FRACTION * cfg.planning.timing.max_deviation, return_index=True)
+            W, dist = W[keep], dist[keep]  # the polyline that is checked is the one that is timed
             near_from = line.length - cfg.planning.collision.allow_distance
             why = check_line(q_start, W, dist, lambda d: near if d >= near_from else transit, cfg.planning.planner.resolution)
             if why:
@@ -372,17 +373,18 @@ class MotionPlanner:
         line = tool_line(ik, q_start, T1, c.step, c.max_joint_step)
         if not line.success:
             return _fail(PlanStatus.LINE_FAILED, "ik", f"stroke: {line.reason}", {})
+        keep = reduce_waypoints(line.waypoints, REDUCE_FRACTION * cfg.planning.timing.max_deviation, return_index=True)
+        W, dist = line.waypoints[keep], line.distances[keep]
         near = self._near_checker(request, world, transit, T0[:3, 3])
         if request.allow is not None:
             checker_at = lambda d: near  # noqa: E731 (a push: its band is allowed all along)
         else:
             until = cfg.planning.collision.allow_distance
             checker_at = lambda d: near if d <= until else transit  # noqa: E731 (a lift: departure allowed)
-        why = check_line(q_start, line.waypoints, line.distances, checker_at, cfg.planning.planner.resolution)
+        why = check_line(q_start, W, dist, checker_at, cfg.planning.planner.resolution)
         if why:
             return _fail(PlanStatus.LINE_FAILED, "plan", f"stroke: {why}", {})
-        tol = REDUCE_FRACTION * cfg.planning.timing.max_deviation
-        return reduce_waypoints(line.waypoints, tol), T1
+        return W, T1
 
     def _time(self, request, waypoints, world, transit, q_start, T_goal):
         """(trajectory, duration) or the reason timing failed; the samples are checked for collision."""
@@ -392,25 +394,31 @@ class MotionPlanner:
         if not res.success:
             return res.reason
         traj = res.trajectory
-        bad = self._trajectory_collision(request, traj, world, transit, q_start, T_goal)
+        bad = self._trajectory_collision(request, traj, res.off_polyline, world, transit, q_start, T_goal)
         if bad and retimer.name == "toppra":
             # Rounded corners touched something: time the exact polyline through rest instead.
             res = self.retimer(arm, "ruckig").retime(waypoints)
             if not res.success:
                 return res.reason
             traj = res.trajectory
-            bad = self._trajectory_collision(request, traj, world, transit, q_start, T_goal)
+            bad = self._trajectory_collision(request, traj, res.off_polyline, world, transit, q_start, T_goal)
         if bad:
             return bad
         return traj, res.duration_planned
 
-    def _trajectory_collision(self, request, traj: Trajectory, world, transit, q_start, T_goal) -> str:
-        """'' when the trajectory samples (thinned to the planner's resolution) are collision-free."""
+    def _trajectory_collision(self, request, traj: Trajectory, off_polyline, world, transit, q_start, T_goal) -> str:
+        """'' when the trajectory's samples off the checked polyline (``off_polyline``; None: all of them),
+        thinned to the planner's resolution, are collision-free."""
         cfg, robot, arm = self.cfg, self.robot, request.arm
         q = traj.q
+        candidates = np.arange(len(q)) if off_polyline is None else np.flatnonzero(off_polyline)
+        if len(candidates) == 0:
+            return ""
         step = float(np.max(np.abs(np.diff(q, axis=0)))) if len(q) > 1 else 0.0
         every = max(1, int(cfg.planning.planner.resolution / max(step, 1e-12)))
-        picks = np.unique(np.concatenate([np.arange(0, len(q), every), [len(q) - 1]]))
+        picks = candidates[::every]
+        if picks[-1] != candidates[-1]:
+            picks = np.append(picks, candidates[-1])
         near = zone = None
         everywhere = False
         if request.stroke is not None:

@@ -93,6 +93,11 @@ class BlendedPath(AbstractGeometricPath):
         """Arc lengths where a piece ends (curvature jumps there)."""
         return self._starts.copy()
 
+    def on_arc(self, s: np.ndarray) -> np.ndarray:
+        """(N,) True where arc length ``s`` lies on a corner arc (off the planner's straight segments)."""
+        piece = np.clip(np.searchsorted(self._starts, np.asarray(s, float), side="right") - 1, 0, len(self._kinds) - 1)
+        return self._kinds[piece] == 1
+
     def arc_points(self, max_turn: float) -> np.ndarray:
         """Arc lengths inside the arcs, evenly spaced so the tangent turns at most ``max_turn`` [rad] between them."""
         out = []
@@ -147,15 +152,16 @@ class BlendedPath(AbstractGeometricPath):
         return float(best.max())
 
 
-def reduce_waypoints(waypoints: np.ndarray, tolerance: float) -> np.ndarray:
+def reduce_waypoints(waypoints: np.ndarray, tolerance: float, return_index: bool = False) -> np.ndarray:
     """Drop waypoints the polyline passes within ``tolerance`` [rad] (max norm) of anyway (Ramer-Douglas-Peucker).
 
     A Cartesian line solved every few millimetres is nearly straight in joint space; its dozens of
-    waypoints would each become a corner to round. The ends are always kept.
+    waypoints would each become a corner to round. The ends are always kept. ``return_index``: the
+    indices of the kept waypoints instead.
     """
     W = np.asarray(waypoints, dtype=float)
     if len(W) <= 2:
-        return W
+        return np.arange(len(W)) if return_index else W
     keep = np.zeros(len(W), bool)
     keep[0] = keep[-1] = True
     stack = [(0, len(W) - 1)]
@@ -172,4 +178,4 @@ def reduce_waypoints(waypoints: np.ndarray, tolerance: float) -> np.ndarray:
             m = i + 1 + j
             keep[m] = True
             stack.extend([(i, m), (m, k)])
-    return W[keep]
+    return np.flatnonzero(keep) if return_index else W[keep]

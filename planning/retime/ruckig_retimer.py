@@ -79,12 +79,13 @@ class RuckigRetimer:
         t = self.dt * np.arange(len(q))
         return Trajectory(self.arm, self.joint_names, self.dt, t, q, qd, qdd)
 
-    def _finish(self, segments: list[ruckig.Trajectory], t0: float) -> RetimeResult:
+    def _finish(self, segments: list[ruckig.Trajectory], t0: float, on_polyline: bool = False) -> RetimeResult:
         traj = self._sample(segments)
         violations = limit_violations(traj, self.limits, self.tolerance, check_jerk=True)
         if violations:
             return RetimeResult(False, None, reason=f"Ruckig trajectory breaks a limit: {violations[0]}", time_s=time.perf_counter() - t0)
-        return RetimeResult(True, traj, float(sum(s.duration for s in segments)), 1.0, time_s=time.perf_counter() - t0)
+        return RetimeResult(True, traj, float(sum(s.duration for s in segments)), 1.0, time_s=time.perf_counter() - t0,
+                            off_polyline=np.zeros(len(traj), bool) if on_polyline else None)
 
     # ------------------------------------------------------------------ public
     def point_to_point(self, q0: np.ndarray, q1: np.ndarray, qd0=None, qdd0=None, qd1=None) -> RetimeResult:
@@ -96,7 +97,8 @@ class RuckigRetimer:
         seg, why = self._segment(self._input(q0, qd0, qdd0, q1, qd1))
         if seg is None:
             return RetimeResult(False, None, reason=why, time_s=time.perf_counter() - t0)
-        return self._finish([seg], t0)
+        at_rest = qd0 is None and qdd0 is None and qd1 is None
+        return self._finish([seg], t0, on_polyline=at_rest)
 
     def retime(self, waypoints: np.ndarray) -> RetimeResult:
         """Rest-to-rest segments through every waypoint (M x 7): jerk-limited and exactly on the polyline."""
@@ -112,7 +114,7 @@ class RuckigRetimer:
             if seg is None:
                 return RetimeResult(False, None, reason=why, time_s=time.perf_counter() - t0)
             segments.append(seg)
-        return self._finish(segments, t0)
+        return self._finish(segments, t0, on_polyline=True)
 
     def online(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, q_target: np.ndarray) -> RetimeResult:
         """Online re-timing: from the moving state (``q``, ``qd``, ``qdd``) to rest at ``q_target``."""

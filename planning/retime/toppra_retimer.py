@@ -95,7 +95,7 @@ class ToppraRetimer:
         path = BlendedPath(W, self.max_deviation)
         if path.length < 1e-9:
             return RetimeResult(True, trivial_trajectory(self.arm, W[0], self.joint_names, self.dt), 0.0, 1.0,
-                                time_s=time.perf_counter() - t0, path=path)
+                                time_s=time.perf_counter() - t0, path=path, off_polyline=np.zeros(2, bool))
         scale = self.limit_margin
         violations: list[str] = []
         for attempt in range(1, RETRIES + 2):
@@ -107,7 +107,7 @@ class ToppraRetimer:
             violations = limit_violations(sampled, self.limits, self.tolerance)
             if not violations:
                 return RetimeResult(True, sampled, traj.duration, scale, time_s=time.perf_counter() - t0,
-                                    attempts=attempt, path=path)
+                                    attempts=attempt, path=path, off_polyline=path.on_arc(traj.sample_s))
             scale *= TIGHTEN
         return RetimeResult(False, None, reason=f"limits still broken after {RETRIES} retries: {violations[0]}",
                             time_s=time.perf_counter() - t0, path=path)
@@ -143,6 +143,7 @@ class PathProfile:
         q = self.path(s)
         qd = d1 * sd[:, None]
         qdd = d2 * (sd**2)[:, None] + d1 * u[:, None]
+        self.sample_s = s  # the arc length of every sample (which ones lie on corner arcs)
         return Trajectory(arm, tuple(joint_names), dt, t, q, qd, qdd)
 
 
