@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -74,13 +75,20 @@ def bench_ik(cfg, robot, home, n) -> dict:
         for name in ("placo", "pinocchio"):
             ik = make_ik_solver(cfg, robot, arm, solver=name)
             ik.solve(ToolTarget(poses[0], Symmetry.NONE), home)  # warm up
-            times, ok, statuses = [], 0, Counter()
+            times, cpu, ok, statuses = [], [], 0, Counter()
+            load = os.getloadavg()[0]
             for i, T in enumerate(poses):
+                c0 = time.process_time()
                 r = ik.solve(ToolTarget(T, Symmetry.NONE), home, rng=np.random.default_rng(i))
+                cpu.append((time.process_time() - c0) * 1000)
                 times.append(r.time_s * 1000)
                 ok += r.success
                 statuses[r.status.value] += 1
-            results[f"{name}/{arm}"] = {"success": ok / n, "time_ms": stats(times), "status": dict(statuses)}
+            # The same poses with a 20 ms budget: what the solver does when the machine is not the limit.
+            ok20 = sum(ik.solve(ToolTarget(T, Symmetry.NONE), home, rng=np.random.default_rng(i), time_budget_s=0.02).success
+                       for i, T in enumerate(poses))
+            results[f"{name}/{arm}"] = {"success": ok / n, "success_20ms": ok20 / n, "time_ms": stats(times),
+                                        "cpu_ms": stats(cpu), "status": dict(statuses), "load_avg_1min": load}
             print(f"IK {name:9s} {arm:5s}: {ok / n:.2%} in {cfg.planning.ik.time_budget_ms} ms, "
                   f"median {np.median(times):.2f} ms, p95 {np.percentile(times, 95):.2f} ms", flush=True)
     return results
@@ -244,13 +252,15 @@ def write_report(results: dict, path: Path) -> None:
         "",
         f"## IK: {results['config']['poses']} random reachable poses per arm, exact pose, {budget} ms budget",
         "",
-        "| solver / arm | success | median [ms] | p95 [ms] | mean [ms] | outcomes |",
-        "|---|---|---|---|---|---|",
+        "| solver / arm | success in 5 ms | median [ms] | p95 [ms] | mean [ms] | CPU median / p95 [ms] | success in 20 ms | load (1 min) | outcomes (5 ms) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for key, r in ik.items():
-        t = r["time_ms"]
-        lines.append(f"| {key} | {r['success'] * 100:.1f} % | {t['median']:.2f} | {t['p95']:.2f} | {t['mean']:.2f} | {r['status']} |")
-    lines += ["", "Target: at least 99.5 % within 5 ms per pose.", "",
+        t, c = r["time_ms"], r["cpu_ms"]
+        lines.append(f"| {key} | {r['success'] * 100:.1f} % | {t['median']:.2f} | {t['p95']:.2f} | {t['mean']:.2f} | "
+                     f"{c['median']:.2f} / {c['p95']:.2f} | {r['success_20ms'] * 100:.1f} % | {r['load_avg_1min']:.1f} | {r['status']} |")
+    lines += ["", "Target: at least 99.5 % within 5 ms per pose. The budget is wall time, so with the other developers'",
+              "processes on the 2 cores (load column) part of it goes to them; the CPU column is this process's own time.", "",
               "## Pick motions: IK + plan + timing (from home, 8 cm straight approach, 20-object scenes)", "",
               "| scenes | attempts | planned | total median [ms] | total p95 [ms] | ik / plan / timing median [ms] | all attempts median / p95 [ms] | outcomes |",
               "|---|---|---|---|---|---|---|---|"]

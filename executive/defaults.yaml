@@ -44,7 +44,7 @@ planning:
     max_iterations: 60             # per start
     damping: 0.0001                # Levenberg-Marquardt damping (pinocchio)
     max_step: 0.5                  # [rad] per iteration
-    library_seeds: 4               # nearest seed-library configurations tried after the caller's seed
+    library_seeds: 12              # nearest seed-library configurations tried after the caller's seed
     self_collision_margin: 0.005   # [m] placo self-collision constraint
     min_conditioning: 0.02         # prefer solutions whose smallest Jacobian singular value is above this (not at a wrist singularity)
   planner:
