@@ -192,6 +192,7 @@ class IKConfig:
     library_seeds: int  # [-] nearest seed-library configurations tried after the caller's seed
     self_collision_margin: float  # [m] placo: distance kept between links by its self-collision constraint
     min_conditioning: float  # [-] smallest TCP Jacobian singular value preferred (lower: near a singularity, kept only as a fallback)
+    min_limit_margin: float  # [rad] distance to every joint limit preferred (closer: kept only as a fallback)
 
     def __post_init__(self):
         _check(0.1 <= self.time_budget_ms <= 10000.0, "time_budget_ms", f"must be in [0.1, 10000] ms, got {self.time_budget_ms}")
@@ -203,6 +204,7 @@ class IKConfig:
         _check(0 <= self.library_seeds <= 64, "library_seeds", f"must be in [0, 64], got {self.library_seeds}")
         _check(0.0 <= self.self_collision_margin <= 0.05, "self_collision_margin", f"must be in [0, 0.05] m, got {self.self_collision_margin}")
         _check(0.0 <= self.min_conditioning <= 0.2, "min_conditioning", f"must be in [0, 0.2], got {self.min_conditioning}")
+        _check(0.0 <= self.min_limit_margin <= 0.5, "min_limit_margin", f"must be in [0, 0.5] rad, got {self.min_limit_margin}")
 
 
 @dataclass(frozen=True)

@@ -47,6 +47,7 @@ planning:
     library_seeds: 12              # nearest seed-library configurations tried after the caller's seed
     self_collision_margin: 0.005   # [m] placo self-collision constraint
     min_conditioning: 0.02         # prefer solutions whose smallest Jacobian singular value is above this (not at a wrist singularity)
+    min_limit_margin: 0.05         # [rad] prefer solutions at least this far from every joint limit
   planner:
     name: RRTConnect
     time_budget_s: 1.0             # [s] to find a path

@@ -2,8 +2,9 @@
 
 :func:`tool_line` places waypoints every ``planning.cartesian.step`` metres on the straight line between
 two tool poses (orientation interpolated), solves each by a local IK descent seeded with the previous
-solution, and fails when a waypoint does not converge or the joints jump by more than
-``max_joint_step`` between neighbours (the arm would leave the line, e.g. through a branch switch).
+solution, halves a step whose joint motion strays from the line or exceeds ``max_joint_step``, and
+fails when even a half-millimetre step does not converge or jumps (the arm would leave the line,
+e.g. through a branch switch).
 :func:`check_line` then tests the joint segments between waypoints for collision, with the checker
 that applies at each distance along the line (e.g. the target's neighbourhood allowed near the end).
 """
@@ -21,6 +22,11 @@ from planning.collision_world import ArmChecker
 from planning.ik.solver import RestartingIK
 from robot.transforms import rotation_angle
 
+#: Largest distance [m] between the line and the tool halfway between two waypoints.
+LINE_TOLERANCE = 0.002
+#: Smallest step [m] a line is split into before the IK counts as lost.
+MIN_STEP = 0.0005
+
 
 @dataclass(frozen=True)
 class LineResult:
@@ -34,45 +40,62 @@ class LineResult:
     time_s: float = 0.0
 
 
-def line_poses(T_start: np.ndarray, T_end: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
-    """Poses every ``step`` [m] (at least one interval) from ``T_start`` to ``T_end``, and their distances."""
-    p0, p1 = T_start[:3, 3], T_end[:3, 3]
-    length = float(np.linalg.norm(p1 - p0))
-    turn = rotation_angle(T_start[:3, :3].T @ T_end[:3, :3])
-    n = max(1, int(np.ceil(length / step)), int(np.ceil(turn / 0.05)))
-    s = np.linspace(0.0, 1.0, n + 1)
-    T = np.repeat(np.asarray(T_start, float)[None], n + 1, axis=0)
-    T[:, :3, 3] = p0 + s[:, None] * (p1 - p0)
-    if turn > 1e-9:
-        slerp = Slerp([0.0, 1.0], Rotation.from_matrix([T_start[:3, :3], T_end[:3, :3]]))
-        T[:, :3, :3] = slerp(s).as_matrix()
-    return T, s * length
+def _pose_at(T_start: np.ndarray, T_end: np.ndarray, s: float, slerp) -> np.ndarray:
+    T = np.array(T_start, dtype=float)
+    T[:3, 3] = (1 - s) * T_start[:3, 3] + s * T_end[:3, 3]
+    if slerp is not None:
+        T[:3, :3] = slerp([s]).as_matrix()[0]
+    return T
 
 
 def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: float, max_joint_step: float,
-              time_budget_s: float = 0.05) -> LineResult:
-    """IK along the straight line from the tool pose at ``q_full`` to ``T_end`` (exact pose, world)."""
+              time_budget_s: float = 0.05, tolerance: float = LINE_TOLERANCE, min_step: float = MIN_STEP) -> LineResult:
+    """IK along the straight line from the tool pose at ``q_full`` to ``T_end`` (exact pose, world).
+
+    Waypoints every ``step`` [m]; where the joint segment between two of them strays more than
+    ``tolerance`` [m] from the line at its middle, or the joints move more than ``max_joint_step``
+    [rad], the step is halved (down to ``min_step``), so the arm may speed through a near-singular
+    stretch but never jumps between IK branches.
+    """
     t0 = time.perf_counter()
     q_full = np.asarray(q_full, float)
     q = q_full[ik.idx_q].copy()
     T_start = ik.tcp_pose(q, q_full)
-    poses, dist = line_poses(T_start, np.asarray(T_end, float), step)
+    T_end = np.asarray(T_end, float)
+    length = float(np.linalg.norm(T_end[:3, 3] - T_start[:3, 3]))
+    turn = rotation_angle(T_start[:3, :3].T @ T_end[:3, :3])
+    slerp = Slerp([0.0, 1.0], Rotation.from_matrix([T_start[:3, :3], T_end[:3, :3]])) if turn > 1e-9 else None
+    n = max(1, int(np.ceil(length / step)), int(np.ceil(turn / 0.05)))
+    ds_min = min_step / max(length, 1e-9)
     deadline = t0 + time_budget_s
-    out = [q]
-    for k in range(1, len(poses)):
-        q_next, ok = ik.track(poses[k], q, q_full, max(deadline - time.perf_counter(), 1e-4))
-        if not ok:
-            return LineResult(False, None, None, f"IK lost the line {dist[k]:.3f} m along it", dist[-1], time.perf_counter() - t0)
-        jump = float(np.max(np.abs(q_next - q)))
-        if jump > max_joint_step:
-            return LineResult(False, None, None, f"joints jump {jump:.2f} rad {dist[k]:.3f} m along the line "
-                              f"(more than {max_joint_step:.2f})", dist[-1], time.perf_counter() - t0)
-        out.append(q_next)
-        q = q_next
+    out, params = [q], [0.0]
+    s_done = 0.0
+    pending = [k / n for k in range(n, 0, -1)]  # a stack: next target parameter on top
+    while pending:
         if time.perf_counter() > deadline:
-            return LineResult(False, None, None, f"line IK over its {time_budget_s * 1000:.0f} ms budget", dist[-1],
+            return LineResult(False, None, None, f"line IK over its {time_budget_s * 1000:.0f} ms budget", length,
                               time.perf_counter() - t0)
-    return LineResult(True, np.array(out), dist, "", float(dist[-1]), time.perf_counter() - t0)
+        s_next = pending[-1]
+        q_next, ok = ik.track(_pose_at(T_start, T_end, s_next, slerp), q, q_full, max(deadline - time.perf_counter(), 1e-4))
+        good = ok and float(np.max(np.abs(q_next - q))) <= max_joint_step
+        if good and length > 0:
+            mid = ik.tcp_pose(0.5 * (q + q_next), q_full)[:3, 3]
+            good = float(np.linalg.norm(mid - _pose_at(T_start, T_end, 0.5 * (s_done + s_next), None)[:3, 3])) <= tolerance
+        if good:
+            out.append(q_next)
+            params.append(s_next)
+            q, s_done = q_next, s_next
+            pending.pop()
+            continue
+        if s_next - s_done <= ds_min:
+            at = s_next * length
+            if not ok:
+                return LineResult(False, None, None, f"IK lost the line {at:.3f} m along it", length, time.perf_counter() - t0)
+            jump = float(np.max(np.abs(q_next - q)))
+            return LineResult(False, None, None, f"joints jump {jump:.2f} rad {at:.3f} m along the line "
+                              f"(the arm would leave it)", length, time.perf_counter() - t0)
+        pending.append(0.5 * (s_done + s_next))
+    return LineResult(True, np.array(out), np.array(params) * length, "", length, time.perf_counter() - t0)
 
 
 def check_line(q_base: np.ndarray, waypoints: np.ndarray, distances: np.ndarray,

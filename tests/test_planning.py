@@ -4,7 +4,7 @@ within every joint limit, straight where they should be, deterministic, and fail
 import numpy as np
 import pytest
 
-from planning.collision_world import AttachedObject
+from planning.collision_world import AllowedRegion, AttachedObject
 from planning.ik import Symmetry, ToolTarget
 from planning.ik.seeds import home_configuration
 from planning.motion import MotionPlanner, PlanRequest, PlanStatus
@@ -166,3 +166,21 @@ def test_mujoco_replay_sees_what_an_unperceived_scene_hides(cfg, planner, home, 
     assert res.success, res.reason
     hits = robot_contacts(clutter_world, res.trajectory)
     assert any(f"object_{obj.name}" in a + b for _, a, b in hits)
+
+
+def test_push_stroke_may_touch_only_the_band_it_sweeps(cfg, planner, home, robot_model):
+    arm = "right"
+    T = T_from_xyz_rpy([0.30, -0.25, 0.035], [np.pi, 0, 0.0])
+    start = planner.plan(PlanRequest(arm, home, target=ToolTarget(T, Symmetry.NONE)))
+    assert start.success, start.reason
+    q0 = robot_model.compose({arm: start.q_goal}, home)
+    stroke = np.array([0.12, 0.0, 0.0])
+    g = np.stack(np.meshgrid(np.linspace(0.0, 0.04, 9), np.linspace(-0.02, 0.02, 9), np.linspace(0.01, 0.04, 4)), -1).reshape(-1, 3)
+    block = T[:3, 3] + [0.06, 0.0, 0.0] + g - [0.0, 0.0, T[2, 3]]  # an object in the stroke's way
+    blocked = planner.plan(PlanRequest(arm, q0, stroke=stroke, cloud=block))
+    assert blocked.status is PlanStatus.LINE_FAILED and "collision" in blocked.reason
+    band = AllowedRegion(T[:3, 3], 0.07, end=T[:3, 3] + stroke)
+    push = planner.plan(PlanRequest(arm, q0, stroke=stroke, cloud=block, allow=band))
+    assert push.success, push.reason
+    p_end = robot_model.fk(robot_model.compose({arm: push.trajectory.q[-1]}, home), "tcp_r")[:3, 3]
+    np.testing.assert_allclose(p_end, T[:3, 3] + stroke, atol=1e-3)

@@ -8,8 +8,9 @@ the seed library's configurations nearest the target, then uniform random ones u
 spent; from each start every tool alternative is tried (nearest first) before the next start. A
 converged configuration counts only if ``is_valid`` accepts it (collision-free with the body, the
 other arm where the seed has it, the table, bins and scene); one near a singularity (smallest
-Jacobian singular value below ``min_conditioning``) is kept as a fallback while the search goes on,
-because straight tool lines from it would need wild joint motions.
+Jacobian singular value below ``min_conditioning``) or a joint limit (``min_limit_margin``) is kept as
+a fallback while the search goes on, because straight tool lines from it would need wild joint
+motions or stop at the limit.
 """
 
 from __future__ import annotations
@@ -181,9 +182,9 @@ class RestartingIK:
                             if pe2 < self.tol_position and re2 < self.tol_rotation and (check is None or check(q_full)):
                                 found = (q2, pe2, re2)
                     if found is not None:
-                        if self.conditioning(found[0]) >= self.settings.min_conditioning:
+                        if self.well_placed(found[0]):
                             return self._success(*found, iterations, starts, t0, goal, q_full)
-                        if fallback is None:  # near a singularity: keep it, look on for a better one
+                        if fallback is None:  # near a singularity or a limit: keep it, look on for a better one
                             fallback = (*found, goal)
                 cost = pe + 0.1 * re
                 if best is None or cost < best[0]:
@@ -204,6 +205,12 @@ class RestartingIK:
         return IKResult(IKStatus.NO_SOLUTION, best[1], best[2], best[3], iterations, starts, elapsed,
                         f"no convergence in {starts} starts within {budget * 1000:.1f} ms "
                         f"(best error {best[2] * 1000:.1f} mm, {np.degrees(best[3]):.1f} deg)", best[4])
+
+    def well_placed(self, q_arm: np.ndarray) -> bool:
+        """Not near a singularity (``min_conditioning``) nor within ``min_limit_margin`` [rad] of a joint
+        limit: from such a configuration the tool can move on in every direction (lines, lifts)."""
+        margin = float(np.min(np.minimum(q_arm - self.lower, self.upper - q_arm)))
+        return margin >= self.settings.min_limit_margin and self.conditioning(q_arm) >= self.settings.min_conditioning
 
     def conditioning(self, q_arm: np.ndarray) -> float:
         """Smallest singular value of the TCP Jacobian at ``q_arm`` (world-aligned; 0 at a singularity)."""
