@@ -238,3 +238,18 @@ class Reachability:
         return self.maps[arm].query(T_world_tcp)
 
     __call__ = reachable
+
+
+_DEFAULT: dict[PgsConfig, Reachability] = {}
+
+
+def reachable(arm: str, T_world_tcp: np.ndarray, cfg: PgsConfig | None = None) -> np.ndarray:
+    """(N,) bool: which of the N tool poses (N, 4, 4) ``arm`` can reach, from the cached maps of ``cfg``
+    (default: the shipped config). The callable push generation takes."""
+    from executive.config import load_config
+    from robot.world import description_from_config
+
+    cfg = cfg or load_config()
+    if cfg not in _DEFAULT:
+        _DEFAULT[cfg] = Reachability.load_or_build(RobotModel(description_from_config(cfg)), cfg)
+    return _DEFAULT[cfg].reachable(arm, np.asarray(T_world_tcp, float).reshape(-1, 4, 4))

@@ -88,6 +88,10 @@ def test_thousands_of_poses_in_milliseconds(coarse_cfg, maps):
     assert not maps.reachable("right", T).any()
     with pytest.raises(ValueError, match="valid: left, right"):
         maps.reachable("middle", T)
+    # The module-level callable answers the same for the same config.
+    from planning.reachability import reachable
+
+    np.testing.assert_array_equal(reachable("left", T[:200], coarse_cfg), maps.reachable("left", T[:200]))
 
 
 def test_map_is_cached_and_rebuilt_when_the_config_changes(robot_model, tmp_path, monkeypatch):
