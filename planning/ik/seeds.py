@@ -19,7 +19,7 @@ from planning.cache import content_hash, load_or_build_npz, planning_cache_path
 from robot.model import RobotModel
 from robot.yumi.description import Arm
 
-_VERSION = 2
+_VERSION = 3
 #: Weight of the approach axis against the position in the pose distance [m per unit axis difference].
 AXIS_WEIGHT = 0.15
 #: Slack added to the sampled reach before a target counts as out of reach [m].
@@ -117,7 +117,9 @@ class SeedLibrary:
 
         def build() -> dict[str, np.ndarray]:
             lib = cls.build(robot, cfg, arm, size, np.random.default_rng(1234 + (arm == "right")))
-            return {"q": lib.q, "position": lib.position, "approach": lib.approach, "shoulder": lib.shoulder}
+            f32 = np.float32  # seeds need no more precision; halves the file
+            return {"q": lib.q.astype(f32), "position": lib.position.astype(f32), "approach": lib.approach.astype(f32),
+                    "shoulder": lib.shoulder}
 
         a = load_or_build_npz(path, build)
         return cls(arm, a["q"], a["position"], a["approach"], a["shoulder"])
