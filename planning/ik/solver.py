@@ -33,6 +33,8 @@ from robot.yumi.description import Arm
 Validity = Callable[[np.ndarray], bool]
 #: The caller's seed is tried first when its tool is this close to the target [m], [rad]; else the library's nearest is.
 NEAR_SEED_DISTANCE = 0.05
+#: Starts tried for a better-placed solution after one near a singularity or a joint limit was found.
+FALLBACK_STARTS = 4
 NEAR_SEED_ANGLE = 0.5
 
 
@@ -161,6 +163,7 @@ class RestartingIK:
         best: tuple[float, np.ndarray, float, float, np.ndarray] | None = None
         iterations = starts = invalid = 0
         fallback = None
+        fallback_start = 0
         for kind, q0 in self._starts(target, q_full[self.idx_q], q_full, rng):
             goals = target.goals(self._tcp_pose(q0, q_full)[:3, :3]) if len(target.goals()) > 1 else target.goals()
             for goal in goals:
@@ -186,13 +189,14 @@ class RestartingIK:
                             return self._success(*found, iterations, starts, t0, goal, q_full)
                         if fallback is None:  # near a singularity or a limit: keep it, look on for a better one
                             fallback = (*found, goal)
+                            fallback_start = starts
                 cost = pe + 0.1 * re
                 if best is None or cost < best[0]:
                     best = (cost, q.copy(), pe, re, goal.T_world_tcp)
                 if time.perf_counter() > deadline:
                     break
             starts += 1
-            if time.perf_counter() > deadline:
+            if time.perf_counter() > deadline or (fallback is not None and starts - fallback_start > FALLBACK_STARTS):
                 break
         if fallback is not None:
             q_full[self.idx_q] = fallback[0]
