@@ -5,7 +5,8 @@ The state space is the arm's 7 joints within their limits; a state is valid when
 Python ``MotionValidator`` that tests the straight joint segment at ``planning.planner.resolution``
 (max over joints), coarse to fine. Before OMPL is called the direct segment start -> goal is tried
 (most transit motions over a table are free). The path found is shortened by OMPL's path simplifier
-(vertex reduction, shortcuts) within ``simplify_time_s``. The same seed gives the same path.
+(vertex reduction, shortcuts) within ``simplify_time_s``. The same seed gives the same path: OMPL
+draws from a process-wide seed generator, which :func:`_seed_ompl` re-seeds before each plan.
 """
 
 from __future__ import annotations
