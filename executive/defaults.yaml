@@ -51,7 +51,7 @@ planning:
   planner:
     name: RRTConnect
     time_budget_s: 1.0             # [s] to find a path
-    simplify_time_s: 0.02          # [s] to shorten it
+    simplify_time_s: 0.05          # [s] to shorten it (the same seed gives the same path unless this runs out)
     resolution: 0.02               # [rad] motion-validation step (max over joints)
     range: 0.0                     # [rad] extension length (0: OMPL's default)
     direct_first: true             # try the straight joint-space segment before OMPL
