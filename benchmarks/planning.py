@@ -68,27 +68,34 @@ def random_reachable_poses(cfg, robot, home, arm, n, rng):
     return out
 
 
-def bench_ik(cfg, robot, home, n) -> dict:
+def bench_ik(cfg, robot, home, n, repeats) -> dict:
     results = {}
     for arm in ("left", "right"):
         poses = random_reachable_poses(cfg, robot, home, arm, n, np.random.default_rng(100 + (arm == "right")))
         for name in ("placo", "pinocchio"):
             ik = make_ik_solver(cfg, robot, arm, solver=name)
             ik.solve(ToolTarget(poses[0], Symmetry.NONE), home)  # warm up
-            times, cpu, ok, statuses = [], [], 0, Counter()
-            load = os.getloadavg()[0]
-            for i, T in enumerate(poses):
-                c0 = time.process_time()
-                r = ik.solve(ToolTarget(T, Symmetry.NONE), home, rng=np.random.default_rng(i))
-                cpu.append((time.process_time() - c0) * 1000)
-                times.append(r.time_s * 1000)
-                ok += r.success
-                statuses[r.status.value] += 1
+            runs = []
+            for _ in range(repeats):  # the same poses again: how much the shared machine moves the numbers
+                times, cpu, ok, statuses = [], [], 0, Counter()
+                load = os.getloadavg()[0]
+                for i, T in enumerate(poses):
+                    c0 = time.process_time()
+                    r = ik.solve(ToolTarget(T, Symmetry.NONE), home, rng=np.random.default_rng(i))
+                    cpu.append((time.process_time() - c0) * 1000)
+                    times.append(r.time_s * 1000)
+                    ok += r.success
+                    statuses[r.status.value] += 1
+                runs.append((ok / n, times, cpu, statuses, load))
+            runs.sort(key=lambda run: run[0])
+            ok_rate, times, cpu, statuses, load = runs[len(runs) // 2]  # the median run
+            ok = int(round(ok_rate * n))
             # The same poses with a 20 ms budget: what the solver does when the machine is not the limit.
             ok20 = sum(ik.solve(ToolTarget(T, Symmetry.NONE), home, rng=np.random.default_rng(i), time_budget_s=0.02).success
                        for i, T in enumerate(poses))
-            results[f"{name}/{arm}"] = {"success": ok / n, "success_20ms": ok20 / n, "time_ms": stats(times),
-                                        "cpu_ms": stats(cpu), "status": dict(statuses), "load_avg_1min": load}
+            results[f"{name}/{arm}"] = {"success": ok / n, "success_runs": [run[0] for run in runs], "success_20ms": ok20 / n,
+                                        "time_ms": stats(times), "cpu_ms": stats(cpu), "status": dict(statuses),
+                                        "load_avg_1min": load}
             print(f"IK {name:9s} {arm:5s}: {ok / n:.2%} in {cfg.planning.ik.time_budget_ms} ms, "
                   f"median {np.median(times):.2f} ms, p95 {np.percentile(times, 95):.2f} ms", flush=True)
     return results
@@ -250,14 +257,15 @@ def write_report(results: dict, path: Path) -> None:
         "three other developers running tests while this ran, so wall times are inflated and noisy",
         "(the same IK run varied by up to 2x between runs); compare with that in mind.",
         "",
-        f"## IK: {results['config']['poses']} random reachable poses per arm, exact pose, {budget} ms budget",
+        f"## IK: {results['config']['poses']} random reachable poses per arm, exact pose, {budget} ms budget, {results['config']['repeats']} runs",
         "",
-        "| solver / arm | success in 5 ms | median [ms] | p95 [ms] | mean [ms] | CPU median / p95 [ms] | success in 20 ms | load (1 min) | outcomes (5 ms) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| solver / arm | success in 5 ms (median run) | all runs | median [ms] | p95 [ms] | mean [ms] | CPU median / p95 [ms] | success in 20 ms | load (1 min) | outcomes (5 ms) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for key, r in ik.items():
         t, c = r["time_ms"], r["cpu_ms"]
-        lines.append(f"| {key} | {r['success'] * 100:.1f} % | {t['median']:.2f} | {t['p95']:.2f} | {t['mean']:.2f} | "
+        runs = ", ".join(f"{x * 100:.1f}" for x in r["success_runs"])
+        lines.append(f"| {key} | {r['success'] * 100:.1f} % | {runs} | {t['median']:.2f} | {t['p95']:.2f} | {t['mean']:.2f} | "
                      f"{c['median']:.2f} / {c['p95']:.2f} | {r['success_20ms'] * 100:.1f} % | {r['load_avg_1min']:.1f} | {r['status']} |")
     lines += ["", "Target: at least 99.5 % within 5 ms per pose. The budget is wall time, so with the other developers'",
               "processes on the 2 cores (load column) part of it goes to them; the CPU column is this process's own time.", "",
@@ -301,11 +309,12 @@ def main() -> None:
     ap.add_argument("--sensor-scenes", type=int, default=3)
     ap.add_argument("--objects", type=int, default=20)
     ap.add_argument("--execute", type=int, default=10, help="trajectories executed by the MuJoCo backend")
+    ap.add_argument("--repeats", type=int, default=3, help="IK runs over the same poses (the median run is reported)")
     ap.add_argument("--quick", action="store_true", help="100 poses, 2 scenes, 1 sensor scene, 3 executions")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
     args = ap.parse_args()
     if args.quick:
-        args.poses, args.scenes, args.sensor_scenes, args.execute = 100, 2, 1, 3
+        args.poses, args.scenes, args.sensor_scenes, args.execute, args.repeats = 100, 2, 1, 3, 1
     cfg = load_config()
     robot = RobotModel(description_from_config(cfg))
     home = home_configuration(robot, cfg)
@@ -313,9 +322,9 @@ def main() -> None:
     t0 = time.time()
     results = {"command": "python " + " ".join(["benchmarks/planning.py", *sys.argv[1:]]),
                "machine": f"{platform.processor() or platform.machine()}, {__import__('os').cpu_count()} cores, Python {platform.python_version()}",
-               "config": {"poses": args.poses, "ik_budget_ms": cfg.planning.ik.time_budget_ms, "limit_margin": cfg.planning.timing.limit_margin}}
+               "config": {"poses": args.poses, "repeats": args.repeats, "ik_budget_ms": cfg.planning.ik.time_budget_ms, "limit_margin": cfg.planning.timing.limit_margin}}
     results["map"] = bench_map(cfg, robot)
-    results["ik"] = bench_ik(cfg, robot, home, args.poses)
+    results["ik"] = bench_ik(cfg, robot, home, args.poses, args.repeats)
     results["picks"] = bench_picks(cfg, planner, home, args.scenes, args.sensor_scenes, args.objects)
     results["timing"] = bench_timing(cfg, robot, results["picks"]["paths"], args.execute)
     results["wall_s"] = time.time() - t0
