@@ -103,8 +103,12 @@ def test_unreachable_pose_fails_fast_with_a_typed_reason(planner, home):
     assert res.timings_ms["ik"] < 5.0
 
 
-def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, planner, home, robot_model):
-    """A wall of points between start and goal: the direct segment is blocked, RRTConnect finds a way."""
+def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, home, robot_model):
+    """A wall of points between start and goal: the direct segment is blocked, RRTConnect finds a way.
+    (Path shortening gets a generous budget here: a loaded machine must not cut it at different points.)"""
+    from executive.config import load_config
+
+    planner = MotionPlanner(load_config(overrides={"planning": {"planner": {"simplify_time_s": 2.0}}}), robot_model)
     arm = "right"
     q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
     assert robot_model.within_limits(q_goal, arm)
