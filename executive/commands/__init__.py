@@ -10,4 +10,5 @@ MODULES = [
     "execute",
     "scene",
     "propose",
+    "plan",
 ]
