@@ -67,6 +67,7 @@ def tree_names(root: Behaviour) -> list[str]:
     return [b.name for b in root.iterate()]
 
 
-def status_tree(root: Behaviour) -> str:
-    """The tree as text with each node's last status (for ``pgs tick``)."""
-    return py_trees.display.unicode_tree(root, show_status=True)
+def status_tree(root: Behaviour, visited: dict | None = None, previously_visited: dict | None = None) -> str:
+    """The tree as text with each node's last status (for ``pgs tick``); with ``visited`` (a
+    SnapshotVisitor's), nodes not ticked this time are marked as such."""
+    return py_trees.display.unicode_tree(root, show_status=True, visited=visited, previously_visited=previously_visited)

@@ -350,6 +350,7 @@ class PgsConfig:
     sensor: SensorConfig
     # --- end scene ---
     proposals: ProposalsConfig  # --- proposals ---
+    mission: "MissionConfig"  # --- mission ---
 
 
 # ------------------------------------------------------------------------------------------------
@@ -898,3 +899,65 @@ class ProposalsConfig:
     def __post_init__(self):
         _check(0 <= self.draw_top_k <= 1000, "draw_top_k", f"must be in [0, 1000], got {self.draw_top_k}")
 # --- end proposals ---
+
+
+# --- mission ---
+@dataclass(frozen=True)
+class MissionConfig:
+    """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
+
+    approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
+    lift_height: float  # [m] straight lift after the tool engaged
+    carry_speed: float  # fraction (0, 1] of the joint limits while holding an object
+    push_speed: float  # fraction (0, 1] of the joint limits for push strokes
+    gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
+    suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
+    centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
+    max_failed_attempts_per_object: int  # failed attempts after which an object is given up
+    max_candidates: int  # prehensile proposals tried with IK + a plan per selection
+    max_push_candidates: int  # push proposals tried with a plan per selection
+    max_pushes_per_object: int  # the paper: at most 2, then the object is given up
+    push_approach: float  # [m] the tool comes down onto the push start from this high
+    push_retreat: float  # [m] lift after a push stroke
+    retreat_height: float  # [m] lift after a failed attempt
+    track_radius: float  # [m] an instance within this of a remembered object (xy) is that object
+    release_wait_s: float  # [s] wait after releasing over the bin
+    engage_timeout_s: float  # [s] longest wait for the tool to close / seal
+    pictures: bool  # save a picture per perception step
+    settle_interval_s: float  # [s] between the depth frames that must agree before a capture
+    settle_depth_change: float  # [m] a pixel changed when its depth moved more than this
+    settle_max_pixels: int  # the scene is still when at most this many pixels changed
+    settle_max_frames: int  # capture anyway after this many frames
+    attempt_budgets: tuple[tuple[int, int], ...]  # (objects, budget) pairs of the paper's protocol
+    extra_attempts: int  # budget for other object counts: N + this
+
+    def __post_init__(self):
+        for name in ("approach_distance", "lift_height", "push_approach", "push_retreat", "retreat_height"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
+        for name in ("carry_speed", "push_speed"):
+            v = getattr(self, name)
+            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+        _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
+        _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
+        _check(0.001 <= self.centre_sigma <= 1.0, "centre_sigma", f"must be in [0.001, 1] m, got {self.centre_sigma}")
+        _check(1 <= self.max_failed_attempts_per_object <= 100, "max_failed_attempts_per_object",
+               f"must be in [1, 100], got {self.max_failed_attempts_per_object}")
+        _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
+        _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
+        _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")
+        _check(0.005 <= self.track_radius <= 0.2, "track_radius", f"must be in [0.005, 0.2] m, got {self.track_radius}")
+        _check(0.01 <= self.settle_interval_s <= 2.0, "settle_interval_s", f"must be in [0.01, 2] s, got {self.settle_interval_s}")
+        _check(0.0005 <= self.settle_depth_change <= 0.1, "settle_depth_change", f"must be in [0.0005, 0.1] m, got {self.settle_depth_change}")
+        _check(0 <= self.settle_max_pixels <= 100000, "settle_max_pixels", f"must be in [0, 100000], got {self.settle_max_pixels}")
+        _check(1 <= self.settle_max_frames <= 100, "settle_max_frames", f"must be in [1, 100], got {self.settle_max_frames}")
+        _check(0.0 <= self.release_wait_s <= 5.0, "release_wait_s", f"must be in [0, 5] s, got {self.release_wait_s}")
+        _check(0.1 <= self.engage_timeout_s <= 10.0, "engage_timeout_s", f"must be in [0.1, 10] s, got {self.engage_timeout_s}")
+        _check(all(len(p) == 2 and p[0] >= 1 and p[1] >= 1 for p in self.attempt_budgets), "attempt_budgets",
+               "needs [objects, budget] pairs of positive integers")
+        _check(0 <= self.extra_attempts <= 100, "extra_attempts", f"must be in [0, 100], got {self.extra_attempts}")
+
+    def attempt_budget(self, objects: int) -> int:
+        """The prehensile-attempt budget for a scene of ``objects`` (19/22/25 for 14/17/20, else N + extra)."""
+        return dict(self.attempt_budgets).get(objects, objects + self.extra_attempts)
+# --- end mission ---

@@ -5,7 +5,7 @@ robot:
   backend: mujoco                  # mujoco | kinematic
   tools: {left: suction, right: gripper}   # gripper | suction per arm
   suction_cup_radius: 0.010        # [m]
-  suction_hold_force: 8.0          # [N] vacuum hold force at a perfect seal
+  suction_hold_force: 15.0         # [N] at a perfect seal: a 20 mm cup at 50 kPa vacuum holds 15.7 N
   gripper_force: 20.0              # [N] finger force limit (ABB maximum 20 N)
   # Arms folded beside the body, out of the overhead camera's view and clear of each other
   # (found by benchmarks/reach_analysis.py). Kinematic order 1, 2, 7, 3, 4, 5, 6 [rad].
@@ -103,8 +103,9 @@ control:
   gripper: {kp_n_per_m: 2000.0, kv_ns_per_m: 40.0, friction: 0.8, solref: [0.004, 1.0],
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002}
   # Suction seal probe on the rim: 16 rays at 0.9 x the cup radius, all on one non-porous object,
-  # within 1 mm of the cup face (the lip's reach), planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
-  suction: {rim_probes: 16, probe_radius_fraction: 0.9, seal_gap_m: 0.001, flatness_m: 0.0005,
+  # within 4 mm of the cup face (the reach of a bellows lip: it stretches to meet the surface, which
+  # absorbs the sensor's depth error), planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
+  suction: {rim_probes: 16, probe_radius_fraction: 0.9, seal_gap_m: 0.004, flatness_m: 0.0005,
             max_tilt_rad: 0.26, solref: [0.004, 1.0], solimp: [0.95, 0.99, 0.001]}
 
 # --- scene ---
@@ -212,3 +213,33 @@ proposals:
     label_radius: 0.005            # [m]
   draw_top_k: 15
 # --- end proposals ---
+
+# --- mission ---
+mission:
+  approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
+  lift_height: 0.10                # [m]
+  carry_speed: 0.4                 # fraction of the joint limits while holding an object (lift, to the bin)
+  push_speed: 0.5                  # fraction of the joint limits for push strokes
+  gripper_preopen_margin: 0.012    # [m] fingers open this much wider than the proposal while approaching
+  suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
+  centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
+  max_failed_attempts_per_object: 3
+  max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
+  max_push_candidates: 4
+  max_pushes_per_object: 2         # the paper's protocol
+  push_approach: 0.05              # [m]
+  push_retreat: 0.06               # [m]
+  retreat_height: 0.08             # [m]
+  track_radius: 0.04               # [m]
+  release_wait_s: 0.3              # [s]
+  engage_timeout_s: 2.5            # [s]
+  pictures: true
+  # Perceive waits until the scene is still: two ideal depth frames this far apart differ by more than
+  # settle_depth_change in at most settle_max_pixels pixels (at most settle_max_frames frames).
+  settle_interval_s: 0.15          # [s]
+  settle_depth_change: 0.003       # [m]
+  settle_max_pixels: 30
+  settle_max_frames: 8
+  attempt_budgets: [[14, 19], [17, 22], [20, 25]]   # the paper's Table IV protocol
+  extra_attempts: 5                # other object counts: N + 5
+# --- end mission ---

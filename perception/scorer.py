@@ -156,11 +156,16 @@ class Scorer(ABC):
     name: str = "scorer"
 
     @abstractmethod
-    def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None) -> Proposals:
+    def segment(self, obs: Observation) -> Segmentation:
+        """Instances of the observation (the executive counts and tracks objects with them)."""
+
+    @abstractmethod
+    def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None,
+              segmentation: Segmentation | None = None) -> Proposals:
         """Proposals for ``observation`` (an :class:`Observation`, a ``Capture`` or an (N, 3) cloud).
 
         ``reachable(arm, T_world_tcp (N, 4, 4)) -> (N,) bool`` decides which instances need a push;
-        without it no pushes are proposed.
+        without it no pushes are proposed. ``segmentation``: this observation's, when already computed.
         """
 
 
@@ -198,13 +203,14 @@ class AnalyticScorer(Scorer):
                                       obs.xyz_image if s.use_image else None, s.image_voxel, s.image_cluster_tolerance,
                                       s.side_merge_radius, s.concave_cut_deg, obs.viewpoint)
 
-    def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None) -> Proposals:
+    def score(self, observation, reachable: Reachable | None = None, rng: np.random.Generator | None = None,
+              segmentation: Segmentation | None = None) -> Proposals:
         obs = as_observation(observation)
         rng = rng if rng is not None else np.random.default_rng(0)
         pts = np.asarray(obs.points, dtype=float)
         times: dict[str, float] = {}
         t0 = time.perf_counter()
-        seg = self.segment(obs)
+        seg = segmentation if segmentation is not None else self.segment(obs)
         times["segmentation"] = _ms(t0)
         t = time.perf_counter()
         tree = cKDTree(pts)

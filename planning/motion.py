@@ -76,6 +76,8 @@ class PlanRequest:
         allow: the region the tool may touch (default: the target's neighbourhood near the end of an
             approach, the start's neighbourhood at the start of a stroke).
         retimer: ``toppra`` | ``ruckig`` (default from the config).
+        speed: fraction (0, 1] of the arm's velocity, acceleration and jerk limits (lower while
+            carrying an object, so the grip holds through the accelerations).
         seed: randomness of IK restarts and the planner; the same seed gives the same plan.
     """
 
@@ -90,6 +92,7 @@ class PlanRequest:
     attached: AttachedObject | None = None
     allow: AllowedRegion | None = None
     retimer: str | None = None
+    speed: float = 1.0
     seed: int = 0
 
     def __repr__(self) -> str:
@@ -112,6 +115,8 @@ class PlanRequest:
             parts.append(repr(self.allow))
         if self.retimer:
             parts.append(f"retimer={self.retimer}")
+        if self.speed != 1.0:
+            parts.append(f"speed={self.speed:g}")
         parts.append(f"seed={self.seed}")
         return f"PlanRequest({', '.join(parts)})"
 
@@ -137,6 +142,8 @@ class PlanRequest:
                 out.append("q_goal is outside the arm's joint limits")
         if self.approach < 0:
             out.append(f"approach must be >= 0 m, got {self.approach}")
+        if not 0.0 < self.speed <= 1.0:
+            out.append(f"speed must be in (0, 1], got {self.speed}")
         if self.cloud is not None and np.asarray(self.cloud).ndim != 2:
             out.append("cloud must be an N x 3 array")
         return out
@@ -204,11 +211,11 @@ class MotionPlanner:
                                            library=SeedLibrary.load_or_build(self.robot, self.cfg, arm))
         return self._ik[arm]
 
-    def retimer(self, arm: Arm, name: str | None = None):
-        """The retimer ``name`` (default from the config) for ``arm`` (kept)."""
-        key = (arm, name or self.cfg.planning.timing.retimer)
+    def retimer(self, arm: Arm, name: str | None = None, speed: float = 1.0):
+        """The retimer ``name`` (default from the config) for ``arm`` at ``speed`` x the limits (kept)."""
+        key = (arm, name or self.cfg.planning.timing.retimer, float(speed))
         if key not in self._retimers:
-            self._retimers[key] = make_retimer(self.cfg, self.robot, arm, key[1])
+            self._retimers[key] = make_retimer(self.cfg, self.robot, arm, key[1], speed=key[2])
         return self._retimers[key]
 
     def world(self, cloud: np.ndarray | None, q_capture: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CollisionWorld:
@@ -389,7 +396,7 @@ class MotionPlanner:
     def _time(self, request, waypoints, world, transit, q_start, T_goal):
         """(trajectory, duration) or the reason timing failed; the samples are checked for collision."""
         cfg, robot, arm = self.cfg, self.robot, request.arm
-        retimer = self.retimer(arm, request.retimer)
+        retimer = self.retimer(arm, request.retimer, request.speed)
         res = retimer.retime(waypoints)
         if not res.success:
             return res.reason
@@ -397,7 +404,7 @@ class MotionPlanner:
         bad = self._trajectory_collision(request, traj, res.off_polyline, world, transit, q_start, T_goal)
         if bad and retimer.name == "toppra":
             # Rounded corners touched something: time the exact polyline through rest instead.
-            res = self.retimer(arm, "ruckig").retime(waypoints)
+            res = self.retimer(arm, "ruckig", request.speed).retime(waypoints)
             if not res.success:
                 return res.reason
             traj = res.trajectory

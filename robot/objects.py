@@ -122,10 +122,16 @@ def add_object(spec: mujoco.MjSpec, obj: SceneObject) -> mujoco.MjsBody:
     return body
 
 
+#: Torsional [m] and rolling [m] friction of objects: without rolling resistance a can or a pen on
+#: the perfectly flat simulated table rolls on for seconds after it is nudged.
+TORSIONAL_FRICTION = 0.005
+ROLLING_FRICTION = 0.001
+
+
 def _set_contact(g: mujoco.MjsGeom, obj: SceneObject) -> None:
-    g.friction = np.array([obj.friction, 0.005, 0.0001])
+    g.friction = np.array([obj.friction, TORSIONAL_FRICTION, ROLLING_FRICTION])
     g.rgba = np.asarray(obj.rgba)
-    g.condim = 4
+    g.condim = 6
     g.solref = np.array(CONTACT_SOLREF)
     g.solimp = np.array(CONTACT_SOLIMP)
     g.solmix = CONTACT_SOLMIX

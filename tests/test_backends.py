@@ -163,9 +163,12 @@ def test_suction_does_not_seal(pick, backend, case):
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_an_object_heavier_than_the_hold_force_drops(pick, backend, cfg):
-    mass = 1.5 * cfg.robot.suction_hold_force / 9.81
-    p = pick(backend, [_box("heavy", (0.06, 0.04, 0.03), SUCK_XY, mass=mass)], "left", (*SUCK_XY, 0.03))
+def test_an_object_heavier_than_the_hold_force_drops(robot_model, home_q, backend):
+    from executive.config import load_config
+
+    weak = load_config(overrides={"robot": {"suction_hold_force": 6.0}})  # a weak vacuum: 6 N holds 0.61 kg
+    mass = 1.5 * weak.robot.suction_hold_force / 9.81
+    p = Pick(backend, weak, robot_model, home_q, [_box("heavy", (0.06, 0.04, 0.03), SUCK_XY, mass=mass)], "left", (*SUCK_XY, 0.03))
     after_lift = p.suck()
     assert p.at_close.held, p.at_close.reason  # it sealed...
     assert not after_lift.held and after_lift.failure == "seal"  # ...but the vacuum could not lift it

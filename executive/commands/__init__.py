@@ -11,4 +11,5 @@ MODULES = [
     "scene",
     "propose",
     "plan",
+    "mission",
 ]

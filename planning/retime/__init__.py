@@ -19,10 +19,16 @@ from robot.yumi.description import Arm
 RETIMERS = ("toppra", "ruckig")
 
 
-def make_retimer(cfg: PgsConfig, robot: RobotModel, arm: Arm, name: str | None = None) -> ToppraRetimer | RuckigRetimer:
-    """The retimer ``name`` (default ``cfg.planning.timing.retimer``) for ``arm``."""
+def make_retimer(cfg: PgsConfig, robot: RobotModel, arm: Arm, name: str | None = None,
+                 speed: float = 1.0) -> ToppraRetimer | RuckigRetimer:
+    """The retimer ``name`` (default ``cfg.planning.timing.retimer``) for ``arm``, its velocity,
+    acceleration and jerk limits times ``speed`` (in (0, 1]) on top of the config's scales."""
     name = name or cfg.planning.timing.retimer
+    if not 0.0 < speed <= 1.0:
+        raise ValueError(f"speed must be in (0, 1], got {speed}")
     limits = ArmLimits.of(robot, arm, cfg.limits)
+    if speed != 1.0:
+        limits = limits.scaled(speed)
     names = robot.joint_names(arm)
     dt = 1.0 / cfg.sim.control_rate_hz
     t = cfg.planning.timing

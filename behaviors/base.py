@@ -1,0 +1,173 @@
+"""What the mission's leaves share: a handle on the mission, compute jobs, and scripted robot motions.
+
+- :class:`MissionLeaf`: a py_trees leaf holding the :class:`~executive.mission.Mission` it serves (None
+  is allowed, so the tree renders without a robot).
+- :class:`JobLeaf`: ``compute()`` runs as the mission's compute job (never in ``update()``);
+  ``finish(result)`` turns its result into a status.
+- :class:`ScriptLeaf`: a JobLeaf whose result is a :class:`Script` of robot steps (move, tool command,
+  wait) that ``update()`` advances without blocking while the backend moves the arms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import py_trees
+from py_trees.common import Status
+
+from planning.trajectory import Trajectory
+
+
+class MissionLeaf(py_trees.behaviour.Behaviour):
+    def __init__(self, name: str, mission=None):
+        super().__init__(name)
+        self.mission = mission
+
+    def fail(self, stage: str, reason: str, **fields) -> Status:
+        """Log a ``failure`` event and return FAILURE."""
+        self.feedback_message = f"{stage}: {reason}"
+        self.mission.log.emit("failure", stage=stage, reason=reason, leaf=self.name, **fields)
+        self.mission.note(last_failure=f"{stage}: {reason}")
+        return Status.FAILURE
+
+
+class JobLeaf(MissionLeaf):
+    """Runs :meth:`compute` as a compute job; RUNNING until it is done, then :meth:`finish`."""
+
+    def initialise(self) -> None:
+        self._future = self.mission.submit(self.compute)
+
+    def update(self) -> Status:
+        if not self._future.done():
+            return Status.RUNNING
+        return self.finish(self._future.result())
+
+    def compute(self):  # pragma: no cover - every job leaf overrides it
+        raise NotImplementedError
+
+    def finish(self, result) -> Status:  # pragma: no cover
+        raise NotImplementedError
+
+
+# ------------------------------------------------------------------------------------------------
+# Scripts of robot steps
+# ------------------------------------------------------------------------------------------------
+@dataclass
+class Move:
+    """Start these trajectories (one per arm, together); done when every arm has stopped."""
+
+    trajectories: list[Trajectory]
+    label: str = "move"
+
+
+@dataclass
+class ToolCommand:
+    """Call ``command()`` (a backend tool command); done when ``arm``'s tool is idle or after ``timeout_s``."""
+
+    arm: str
+    command: Callable[[], None]
+    label: str = "tool"
+    timeout_s: float = 3.0
+
+
+@dataclass
+class Wait:
+    seconds: float
+    label: str = "wait"
+
+
+@dataclass
+class Script:
+    """Robot steps run in order; ``failure`` is (stage, reason) when planning the script failed."""
+
+    steps: list = field(default_factory=list)
+    failure: tuple[str, str] | None = None
+    data: dict = field(default_factory=dict)
+
+
+class ScriptRunner:
+    """Advances a :class:`Script` on a backend, one non-blocking call at a time."""
+
+    def __init__(self, mission, script: Script):
+        self.mission, self.script = mission, script
+        self.index = 0
+        self._started = False
+        self._t_end = 0.0
+        self.reason = ""
+
+    def _start(self, step) -> None:
+        b = self.mission.backend
+        if isinstance(step, Move):
+            for traj in step.trajectories:
+                b.start(traj)
+        elif isinstance(step, ToolCommand):
+            step.command()
+            self._t_end = b.time_s + step.timeout_s
+        elif isinstance(step, Wait):
+            self._t_end = self.mission.wait_sim(step.seconds)
+
+    def _done(self, step) -> tuple[bool, str]:
+        b = self.mission.backend
+        if isinstance(step, Move):
+            status = [b.motion(t.arm) for t in step.trajectories]
+            if any(s.busy for s in status):
+                return False, ""
+            bad = [s for s in status if not s.succeeded]
+            return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
+        if isinstance(step, ToolCommand):
+            return (not b.tool(step.arm).busy) or b.time_s >= self._t_end - 1e-9, ""
+        return b.time_s >= self._t_end - 1e-9, ""
+
+    def advance(self) -> Status:
+        """Start or poll the current step; SUCCESS when all are done, FAILURE when a motion failed."""
+        steps = self.script.steps
+        while self.index < len(steps):
+            step = steps[self.index]
+            if not self._started:
+                self._start(step)
+                self._started = True
+            done, why = self._done(step)
+            if not done:
+                return Status.RUNNING
+            if why:
+                self.reason = f"{step.label}: {why}"
+                return Status.FAILURE
+            self.index += 1
+            self._started = False
+        return Status.SUCCESS
+
+
+class ScriptLeaf(JobLeaf):
+    """Plans a :class:`Script` in :meth:`compute`, then runs it; :meth:`done` / :meth:`failed` are the
+    hooks for what the leaf logs and returns."""
+
+    stage = "execute"
+
+    def initialise(self) -> None:
+        super().initialise()
+        self._runner: ScriptRunner | None = None
+
+    def update(self) -> Status:
+        if self._runner is None:
+            if not self._future.done():
+                return Status.RUNNING
+            script = self._future.result()
+            if script.failure is not None:
+                return self.plan_failed(script, *script.failure)
+            self._runner = ScriptRunner(self.mission, script)
+        status = self._runner.advance()
+        if status is Status.RUNNING:
+            return status
+        if status is Status.SUCCESS:
+            return self.done(self._runner.script)
+        return self.failed(self._runner.script, self._runner.reason)
+
+    def plan_failed(self, script: Script, stage: str, reason: str) -> Status:
+        return self.fail(stage, reason)
+
+    def done(self, script: Script) -> Status:
+        return Status.SUCCESS
+
+    def failed(self, script: Script, reason: str) -> Status:
+        return self.fail(self.stage, reason)

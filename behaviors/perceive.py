@@ -1,0 +1,171 @@
+"""The cycle's first leaves: Retract (arms home, out of view), Perceive, MissionOver, Propose."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from py_trees.common import Status
+
+from behaviors.base import JobLeaf, MissionLeaf, Move, Script, ScriptLeaf
+from planning.collision_world import AllowedRegion
+from planning.motion import PlanRequest
+
+#: [m] an arm whose TCP is lower than this first lifts straight up before going home
+SAFE_HEIGHT = 0.12
+
+
+@dataclass
+class Perception:
+    """One perception step: the sensor capture, the observation, its instances, and which tracked
+    object each instance is (instance id -> ``executive.tracking.TrackedObject``)."""
+
+    capture: object
+    observation: object
+    segmentation: object
+    tracked: dict
+
+
+class Retract(ScriptLeaf):
+    """Both arms home (out of the camera's view) before perceiving; a low arm first lifts straight up."""
+
+    stage = "retract"
+
+    def compute(self) -> Script:
+        m = self.mission
+        cloud = m.perception.capture.cloud if m.perception is not None else None
+        moves = []
+        q = m.q_full()
+        for arm in ("left", "right"):
+            if m.at_home(arm):
+                continue
+            q_arm_start = q.copy()
+            steps = []
+            T = m.robot.fk(q, m.robot.tcp_frame(arm))
+            if T[2, 3] < SAFE_HEIGHT:
+                up = np.array([0.0, 0.0, SAFE_HEIGHT - T[2, 3]])
+                lift = m.plan(PlanRequest(arm, q, stroke=up, cloud=cloud, seed=m.seed,
+                                          allow=AllowedRegion(T[:3, 3], 0.08)), "retract-lift")
+                if lift.success:
+                    steps.append(lift.trajectory)
+                    q_arm_start = q.copy()
+                    q_arm_start[m.robot.q_indices(arm)] = lift.trajectory.q[-1]
+            home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], cloud=cloud, seed=m.seed), "retract")
+            if not home.success:  # the scene seen before the last motion may be stale: try the bare table
+                home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], seed=m.seed), "retract")
+            if not home.success:
+                return Script(failure=("retract", f"{arm} arm: {home.reason}"))
+            steps.append(home.trajectory)
+            moves.append(steps)
+        # Arms move together, lift first.
+        script = Script()
+        for k in range(max((len(s) for s in moves), default=0)):
+            trajs = [s[k] if k < len(s) else None for s in moves]
+            trajs = [t for t in trajs if t is not None]
+            script.steps.append(Move(trajs, label="retract"))
+        return script
+
+
+class Perceive(MissionLeaf):
+    """Wait until the scene is still (two depth frames ``settle_interval_s`` apart agree), capture the
+    depth sensor, segment the cloud into instances, match them to remembered objects."""
+
+    def initialise(self) -> None:
+        self._last_depth = None
+        self._frames = 0
+        self._resume_at = None
+        self._future = self.mission.submit(self._frame)
+        self._capturing = False
+
+    def _frame(self):
+        return self.mission.sensor.render()[0]
+
+    def _capture(self) -> Perception:
+        from perception.observation import Observation
+
+        m = self.mission
+        capture = m.sensor.capture(m.rng)
+        obs = Observation.from_capture(capture)
+        seg = m.scorer.segment(obs)
+        tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg.instances})
+        return Perception(capture, obs, seg, tracked)
+
+    def update(self) -> Status:
+        m = self.mission
+        cfg = m.cfg.mission
+        if self._future is None:  # waiting for the scene to settle
+            if m.backend.time_s < self._resume_at - 1e-9:
+                return Status.RUNNING
+            self._future = m.submit(self._frame)
+            return Status.RUNNING
+        if not self._future.done():
+            return Status.RUNNING
+        if self._capturing:
+            return self.finish(self._future.result())
+        depth = self._future.result()
+        self._frames += 1
+        still = False
+        if self._last_depth is not None:
+            moved = np.count_nonzero(np.abs(depth - self._last_depth) > cfg.settle_depth_change)
+            still = moved <= cfg.settle_max_pixels
+        if still or self._frames >= cfg.settle_max_frames:
+            self._capturing = True
+            self._future = m.submit(self._capture)
+            return Status.RUNNING
+        self._last_depth = depth
+        self._future = None
+        self._resume_at = m.wait_sim(cfg.settle_interval_s)
+        return Status.RUNNING
+
+    def finish(self, perception: Perception) -> Status:
+        m = self.mission
+        m.perception = perception
+        m.proposals = m.action = m.push_action = None
+        m.wanted = None
+        left = sum(1 for o in perception.tracked.values() if not o.given_up)
+        m.note(cycle=m.tracker.step, objects_left=left, action="", target="")
+        m.log.emit("perceive", points=int(len(perception.capture.cloud)), instances=len(perception.segmentation.instances),
+                   active=left, given_up=sum(1 for o in perception.tracked.values() if o.given_up), frames=self._frames)
+        return Status.SUCCESS
+
+
+class MissionOver(MissionLeaf):
+    """SUCCESS (and the mission ends) when the attempt budget is spent, the table is clear, or only
+    given-up objects are left; FAILURE otherwise (keep working)."""
+
+    def update(self) -> Status:
+        m = self.mission
+        tracked = m.perception.tracked if m.perception is not None else {}
+        active = [o for o in tracked.values() if not o.given_up]
+        if m.attempts >= m.budget:
+            m.finish(f"attempt budget spent ({m.attempts}/{m.budget})")
+        elif not tracked:
+            m.finish("table clear")
+        elif not active:
+            m.finish(f"only given-up objects left ({len(tracked)})")
+        else:
+            return Status.FAILURE
+        self.feedback_message = m.end_reason
+        return Status.SUCCESS
+
+
+class Propose(JobLeaf):
+    """Grasp, suction and push proposals for the latest perception (only the method's actions)."""
+
+    def compute(self):
+        m = self.mission
+        p = m.perception
+        reachable = m.reach.reachable if m.method.push else None
+        props = m.scorer.score(p.observation, reachable=reachable, rng=m.rng, segmentation=p.segmentation)
+        path = m.picture_path("proposals")
+        if path is not None:
+            from perception.proposal_drawing import draw_proposals
+
+            draw_proposals(props, p.observation, path, top_k=m.cfg.proposals.draw_top_k, cup_radius=m.cfg.robot.suction_cup_radius)
+        return props
+
+    def finish(self, props) -> Status:
+        m = self.mission
+        m.proposals = props
+        self.feedback_message = f"{len(props.grasps)} grasps, {len(props.suctions)} suctions, {len(props.pushes)} pushes"
+        return Status.SUCCESS

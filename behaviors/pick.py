@@ -1,0 +1,203 @@
+"""The Pick sequence: Approach, Engage, Lift, Verify, Place; and RecoverAttempt when any of it fails.
+
+An attempt (the paper's prehensile attempt) begins when the approach starts; it is logged once, as an
+``attempt`` event, by Verify (success from the tool sensors) or by RecoverAttempt (a failure earlier in
+the sequence). The object the simulator says the tool holds is logged for scoring only.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from py_trees.common import Status
+
+from behaviors.base import MissionLeaf, Move, Script, ScriptLeaf, ToolCommand, Wait
+from planning.collision_world import AllowedRegion
+from planning.motion import PlanRequest
+from robot.transforms import make_T, rpy_to_matrix
+
+#: [s] vacuum build-up after the valve opens
+SUCTION_SETTLE_S = 0.1
+
+
+def log_attempt(mission, action, success: bool, **fields) -> None:
+    if action.logged:
+        return
+    action.logged = True
+    mission.attempts += 1
+    mission.successes += int(success)
+    held = mission.backend.held_object(action.arm)
+    mission.log.emit("attempt", action=action.kind, arm=action.arm, success=success, object=held,
+                     instance=action.instance, score=round(action.score, 4), after_push=action.after_push, **fields)
+    mission.note(attempts=mission.attempts, successes=mission.successes)
+
+
+class Approach(ScriptLeaf):
+    """Open the fingers a little wider than the grasp (gripper), then follow the planned approach."""
+
+    stage = "approach"
+
+    def compute(self) -> Script:
+        m, a = self.mission, self.mission.action
+        steps = []
+        if a.kind == "grasp":
+            spec = m.tools[a.arm]
+            width = min(spec.max_opening, a.width + m.cfg.mission.gripper_preopen_margin)
+            steps.append(ToolCommand(a.arm, lambda: m.backend.open_gripper(a.arm, width), label="open", timeout_s=2.0))
+        steps.append(Move([a.approach], label="approach"))
+        return Script(steps)
+
+    def initialise(self) -> None:
+        super().initialise()
+        self.mission.action.attempted = True
+
+    def failed(self, script, reason: str) -> Status:
+        self.mission.action.failure = ("approach", reason)
+        return self.fail("approach", reason)
+
+
+class Engage(ScriptLeaf):
+    """Close the fingers with the force limit, or open the vacuum."""
+
+    stage = "engage"
+
+    def compute(self) -> Script:
+        m, a = self.mission, self.mission.action
+        if a.kind == "grasp":
+            return Script([ToolCommand(a.arm, lambda: m.backend.close_gripper(a.arm, 0.0), label="close",
+                                       timeout_s=m.cfg.mission.engage_timeout_s)])
+        return Script([ToolCommand(a.arm, lambda: m.backend.suction_on(a.arm), label="suction on", timeout_s=0.0),
+                       Wait(SUCTION_SETTLE_S, label="vacuum")])
+
+    def done(self, script) -> Status:
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        a.engaged = read_pick(m.backend.tool(a.arm)).reason
+        T = m.backend.T_world_tcp(a.arm)
+        a.engaged_error_m = float(np.linalg.norm(T[:3, 3] - a.T_world_tcp[:3, 3]))
+        self.feedback_message = a.engaged
+        return Status.SUCCESS
+
+
+class Lift(ScriptLeaf):
+    """Lift straight up with the object (its own points are no obstacle, its box moves with the tool)."""
+
+    stage = "lift"
+
+    def compute(self) -> Script:
+        m, a = self.mission, self.mission.action
+        q = m.q_full()
+        cloud = m.perception.capture.cloud
+        T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+        for h in (m.cfg.mission.lift_height, 0.5 * m.cfg.mission.lift_height):
+            res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, h]), cloud=cloud, exclude=a.exclude,
+                                     attached=a.attached, allow=None, speed=m.cfg.mission.carry_speed, seed=m.seed), "lift")
+            if res.success:
+                return Script([Move([res.trajectory], label="lift")])
+        res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.lift_height]), cloud=cloud,
+                                 exclude=a.exclude, allow=AllowedRegion(T[:3, 3], 0.08), speed=m.cfg.mission.carry_speed,
+                                 seed=m.seed), "lift")
+        if res.success:
+            return Script([Move([res.trajectory], label="lift")])
+        return Script(failure=("plan", f"lift: {res.reason}"))
+
+    def plan_failed(self, script, stage, reason) -> Status:
+        self.mission.action.failure = (stage, reason)
+        return self.fail(stage, reason)
+
+    def failed(self, script, reason) -> Status:
+        self.mission.action.failure = ("lift", reason)
+        return self.fail("lift", reason)
+
+
+class Verify(MissionLeaf):
+    """Read the tool's sensors: holding (finger width / vacuum) or not (slip / seal)."""
+
+    def update(self) -> Status:
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        outcome = read_pick(m.backend.tool(a.arm))
+        log_attempt(m, a, outcome.held, sensor=outcome.reason, engaged=a.engaged, tcp_error_m=round(a.engaged_error_m, 4))
+        if outcome.held:
+            self.feedback_message = outcome.reason
+            return Status.SUCCESS
+        a.failure = ("verify", f"{outcome.failure}: {outcome.reason}")
+        return self.fail("verify", f"{outcome.failure}: {outcome.reason}")
+
+
+class Place(ScriptLeaf):
+    """Carry the object to the arm's drop-off bin and release it there."""
+
+    stage = "place"
+
+    def compute(self) -> Script:
+        m, a = self.mission, self.mission.action
+        d = m.cfg.world.dropoff
+        x, y = getattr(d, a.arm)
+        q = m.q_full()
+        cloud = m.perception.capture.cloud
+        yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
+        last = None
+        for yaw in (yaw_now, 0.0, np.pi / 2):
+            T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
+            last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=a.attached,
+                                      speed=m.cfg.mission.carry_speed, seed=m.seed), "place")
+            if last.success:
+                release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
+                return Script([Move([last.trajectory], label="to bin"),
+                               ToolCommand(a.arm, release, label="release", timeout_s=2.0),
+                               Wait(m.cfg.mission.release_wait_s, label="drop")])
+        return Script(failure=("plan", f"place: {last.reason}"))
+
+    def done(self, script) -> Status:
+        m, a = self.mission, self.mission.action
+        m.log.emit("place", arm=a.arm, object_removed=len(m.removed_objects()))
+        return Status.SUCCESS
+
+    def plan_failed(self, script, stage, reason) -> Status:
+        self.mission.action.failure = (stage, reason)
+        return self.fail(stage, reason)
+
+
+class RecoverAttempt(ScriptLeaf):
+    """After a failed attempt: release the tool, back off upward, log the attempt; always SUCCESS (the
+    next cycle re-perceives)."""
+
+    stage = "recover"
+
+    def compute(self) -> Script:
+        m, a = self.mission, self.mission.action
+        steps = []
+        if m.backend.motion(a.arm).busy:
+            m.backend.stop(a.arm)
+        release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
+        steps.append(ToolCommand(a.arm, release, label="release", timeout_s=2.0))
+        q = m.q_full()
+        T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+        res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.retreat_height]), cloud=m.perception.capture.cloud,
+                                 allow=AllowedRegion(T[:3, 3], 0.08), seed=m.seed), "recover")
+        if res.success:
+            steps.append(Move([res.trajectory], label="back off"))
+        return Script(steps)
+
+    def _close(self) -> Status:
+        m, a = self.mission, self.mission.action
+        if a.attempted:
+            stage, reason = a.failure or ("execute", "unknown")
+            log_attempt(m, a, False, failed_stage=stage)
+            if a.tracked is not None:
+                a.tracked.failed_attempts += 1
+                a.tracked.failed_kinds[a.kind] = a.tracked.failed_kinds.get(a.kind, 0) + 1
+                if a.tracked.failed_attempts >= m.cfg.mission.max_failed_attempts_per_object:
+                    a.tracked.given_up = True
+                    m.log.emit("give_up", instance=int(a.instance), centroid=a.tracked.xy.tolist(), pushes=a.tracked.pushes,
+                               reason=f"{a.tracked.failed_attempts} failed attempts")
+        return Status.SUCCESS
+
+    def done(self, script) -> Status:
+        return self._close()
+
+    def failed(self, script, reason) -> Status:
+        self.mission.log.emit("failure", stage="recover", reason=reason, leaf=self.name)
+        return self._close()

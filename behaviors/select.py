@@ -1,0 +1,255 @@
+"""Choosing what to do: SelectPrehensile (grasp or suction, which arm), SelectPush, GiveUp.
+
+SelectPrehensile ranks the method's prehensile proposals by score, keeps those the arm carrying that
+tool can reach (the reachability map first, then exact IK and a collision-free plan for the best few:
+the next candidate, the other arm or tool are tried in that order), and hands the first one that
+plans on to the Pick sequence. When none plans, the object it wanted is recorded for SelectPush, which
+takes a push proposal for that object (at most ``mission.max_pushes_per_object`` per object); when no
+push serves, GiveUp gives the object up.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from py_trees.common import Status
+
+from behaviors.base import JobLeaf, MissionLeaf
+from planning.collision_world import AllowedRegion, AttachedObject
+from planning.motion import PlanRequest
+from planning.trajectory import Trajectory
+from robot.transforms import T_inv
+
+#: [m] smallest half extent of a held object's collision box
+MIN_HALF_EXTENT = 0.004
+
+
+@dataclass
+class PickAction:
+    """A planned grasp or suction: ``kind`` grasp|suction by ``arm`` at ``T_world_tcp`` (the pose the
+    plan reached), ``width`` [m] (grasp), the instance and tracked object, the approach trajectory."""
+
+    kind: str
+    arm: str
+    T_world_tcp: np.ndarray
+    width: float
+    score: float
+    instance: int
+    tracked: object
+    approach: Trajectory
+    attached: AttachedObject
+    exclude: np.ndarray
+    after_push: bool = False
+    attempted: bool = False
+    logged: bool = False
+    failure: tuple[str, str] | None = None
+    engaged: str = ""  # the tool sensors' reading after engaging
+    engaged_error_m: float = 0.0  # [m] measured TCP vs the planned pose after the approach
+
+
+@dataclass
+class PushAction:
+    """A planned push: three trajectories (down onto the start, the stroke, the retreat)."""
+
+    arm: str
+    proposal: object
+    instance: int
+    tracked: object
+    trajectories: list[Trajectory] = field(default_factory=list)
+
+
+def top_centres(cloud: np.ndarray, segmentation, depth: float = 0.01) -> dict[int, np.ndarray]:
+    """Per instance, the centre (x, y) of its top within ``depth`` [m] of its highest point: the
+    overhead camera also sees side faces, which pull the plain centroid sideways."""
+    out = {}
+    for inst in segmentation.instances:
+        pts = cloud[segmentation.labels == inst.id]
+        if len(pts) == 0:
+            out[inst.id] = np.asarray(inst.centroid, float)[:2]
+            continue
+        top = pts[pts[:, 2] >= pts[:, 2].max() - depth]
+        out[inst.id] = 0.5 * (top[:, :2].min(axis=0) + top[:, :2].max(axis=0))
+    return out
+
+
+def held_box(points: np.ndarray, T_world_tcp: np.ndarray, arm: str) -> AttachedObject:
+    """The held object's collision box in the TCP frame, from its cloud points (the unseen underside
+    is filled down to the table)."""
+    if len(points) == 0:
+        return AttachedObject(arm, (0.02, 0.02, 0.02), np.eye(4))
+    low = points.copy()
+    low[:, 2] = 0.0
+    p = np.vstack([points, low])
+    local = (T_inv(T_world_tcp) @ np.column_stack([p, np.ones(len(p))]).T).T[:, :3]
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    half = np.maximum((hi - lo) / 2.0, MIN_HALF_EXTENT)
+    T = np.eye(4)
+    T[:3, 3] = (hi + lo) / 2.0
+    return AttachedObject(arm, tuple(float(v) for v in half), T)
+
+
+class SelectPrehensile(JobLeaf):
+    """Rank, filter by reach, plan the best few; SUCCESS with ``mission.action`` set, or FAILURE with
+    ``mission.wanted`` set to the object that could not be picked."""
+
+    def compute(self):
+        m = self.mission
+        props, perc = m.proposals, m.perception
+        tracked = perc.tracked
+        candidates = []  # (rank, reachable, kind, arm, index)
+        centroids = top_centres(perc.capture.cloud, perc.segmentation)
+        sigma = m.cfg.mission.centre_sigma
+        for arm, tool in m.tools.items():
+            if not m.method.allows(tool.kind):
+                continue
+            p = props.grasps if tool.kind == "gripper" else props.suctions
+            kind = "grasp" if tool.kind == "gripper" else "suction"
+            if len(p) == 0:
+                continue
+            ok_obj = np.array([not tracked[int(i)].given_up if int(i) in tracked else False for i in p.instance])
+            reach = m.reach.reachable(arm, p.T_world_tcp) if len(p) else np.zeros(0, bool)
+            # Each tool's scores on its own scale: relative to its best proposal this step.
+            best = float(np.max(p.score)) if len(p) else 1.0
+            for i in np.flatnonzero(ok_obj):
+                inst = int(p.instance[i])
+                obj = tracked[inst]
+                # Wrench resistance: a tool far from the object's centre lets it tip out of the grip.
+                d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centroids[inst][:2])) if inst in centroids else 0.0
+                rank = float(p.score[i]) / max(best, 1e-9) * float(np.exp(-0.5 * (d / sigma) ** 2))
+                # An object that slipped or did not seal with this tool before: prefer the other tool.
+                rank *= 0.5 ** obj.failed_kinds.get(kind, 0)
+                candidates.append((rank, bool(reach[i]), kind, arm, int(i)))
+        if not candidates:
+            return None, [], self._wanted_without_candidates()
+        candidates.sort(key=lambda c: -c[0])
+        wanted = next(props_instance(props, c) for c in candidates)
+        reachable = [c for c in candidates if c[1]]
+        tried = []
+        q = m.q_full()
+        cloud = perc.capture.cloud
+        cfg = m.cfg.mission
+        for _, _, kind, arm, i in reachable[: cfg.max_candidates]:
+            p = props.grasps if kind == "grasp" else props.suctions
+            score = float(p.score[i])
+            T = np.array(p.T_world_tcp[i], dtype=float)
+            if kind == "suction":
+                T[:3, 3] -= cfg.suction_standoff * T[:3, 2]
+            inst = int(p.instance[i])
+            result = m.plan(PlanRequest(arm, q, target=T, approach=cfg.approach_distance, cloud=cloud, seed=m.seed + len(tried)),
+                            f"{kind}-approach")
+            tried.append({"action": kind, "arm": arm, "score": round(score, 4), "object": inst, "ok": result.success,
+                          "stage": result.stage, "reason": result.reason})
+            if not result.success:
+                continue
+            pts = perc.capture.cloud[perc.segmentation.labels == inst]
+            T_reached = result.T_world_tcp
+            width = float(props.grasps.width[i]) if kind == "grasp" else 0.0
+            obj = tracked.get(inst)
+            return PickAction(kind, arm, T_reached, width, score, inst, obj, result.trajectory, held_box(pts, T_reached, arm),
+                              perc.segmentation.labels == inst, after_push=bool(obj is not None and obj.pushes > 0)), tried, inst
+        return None, tried, wanted
+
+    def _wanted_without_candidates(self) -> int | None:
+        """An active instance without any proposal of the method (it can only be pushed or given up)."""
+        m = self.mission
+        active = [iid for iid, o in m.perception.tracked.items() if not o.given_up]
+        return active[0] if active else None
+
+    def finish(self, result) -> Status:
+        m = self.mission
+        action, tried, wanted = result
+        if action is None:
+            m.wanted = wanted
+            best = tried[0] if tried else None
+            m.log.emit("select", action=None, arm=None, score=None, candidates=len(tried), tried=tried[:10], wanted=wanted)
+            reason = (f"none of {len(tried)} reachable candidates planned (best: {best['stage']}: {best['reason']})" if tried
+                      else "no reachable prehensile proposal")
+            self.feedback_message = reason
+            m.log.emit("failure", stage="select", reason=reason, leaf=self.name)
+            return Status.FAILURE
+        m.action = action
+        m.note(action=f"{action.kind} {action.arm} {action.score:.2f}", target=f"instance {action.instance}")
+        m.log.emit("select", action=action.kind, arm=action.arm, score=round(action.score, 4), candidates=len(tried), tried=tried[:10],
+                   object_instance=action.instance, after_push=action.after_push)
+        self.feedback_message = f"{action.kind} with the {action.arm} arm (score {action.score:.2f})"
+        return Status.SUCCESS
+
+
+def props_instance(props, candidate) -> int:
+    _, _, kind, _, i = candidate
+    p = props.grasps if kind == "grasp" else props.suctions
+    return int(p.instance[i])
+
+
+class SelectPush(JobLeaf):
+    """Plan a push for the wanted object (or, failing that, any object that needs one)."""
+
+    def compute(self):
+        m = self.mission
+        props, perc = m.proposals, m.perception
+        limit = m.cfg.mission.max_pushes_per_object
+        pushes = [p for p in props.pushes
+                  if p.object in perc.tracked and not perc.tracked[p.object].given_up and perc.tracked[p.object].pushes < limit]
+        pushes.sort(key=lambda p: (p.object != m.wanted, -p.score))
+        if m.wanted is not None:
+            pushes = [p for p in pushes if p.object == m.wanted]
+        cloud = perc.capture.cloud
+        cfg = m.cfg.mission
+        q = m.q_full()
+        tried = []
+        for prop in pushes[: cfg.max_push_candidates]:
+            arm = prop.arm
+            down = m.plan(PlanRequest(arm, q, target=prop.T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed), "push-approach")
+            tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success, "reason": down.reason})
+            if not down.success:
+                continue
+            q1 = q.copy()
+            q1[m.robot.q_indices(arm)] = down.trajectory.q[-1]
+            stroke = prop.T_end[:3, 3] - prop.T_start[:3, 3]
+            band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
+            push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),
+                          "push-stroke")
+            if not push.success:
+                tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
+                continue
+            q2 = q.copy()
+            q2[m.robot.q_indices(arm)] = push.trajectory.q[-1]
+            up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud,
+                                    allow=AllowedRegion(prop.T_end[:3, 3], 0.08), seed=m.seed), "push-retreat")
+            trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
+            return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs), tried
+        return None, tried
+
+    def finish(self, result) -> Status:
+        m = self.mission
+        action, tried = result
+        if action is None:
+            self.feedback_message = f"no push planned ({len(tried)} tried)" if tried else "no push proposal for the wanted object"
+            m.log.emit("select", action=None, arm=None, score=None, candidates=len(tried), tried=tried, wanted=m.wanted, kind="push")
+            return Status.FAILURE
+        m.push_action = action
+        p = action.proposal
+        m.note(action=f"push {action.arm} {p.score:.2f}", target=f"instance {action.instance}")
+        m.log.emit("select", action="push", arm=action.arm, score=round(float(p.score), 4), candidates=len(tried), tried=tried,
+                   object_instance=action.instance, target_arm=p.target_arm)
+        self.feedback_message = f"push instance {action.instance} with the {action.arm} arm toward the {p.target_arm} arm"
+        return Status.SUCCESS
+
+
+class GiveUp(MissionLeaf):
+    """Give up the object nothing can serve (it counts as not removed)."""
+
+    def update(self) -> Status:
+        m = self.mission
+        tracked = m.perception.tracked if m.perception is not None else {}
+        iid = m.wanted if m.wanted in tracked else next((i for i, o in tracked.items() if not o.given_up), None)
+        if iid is None:
+            return Status.SUCCESS
+        obj = tracked[iid]
+        obj.given_up = True
+        limit = m.cfg.mission.max_pushes_per_object
+        why = "push limit reached" if obj.pushes >= limit else "no prehensile or push action serves it"
+        m.log.emit("give_up", instance=int(iid), centroid=obj.xy.tolist(), pushes=obj.pushes, reason=why)
+        self.feedback_message = f"gave up instance {iid}: {why}"
+        return Status.SUCCESS

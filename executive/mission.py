@@ -1,0 +1,281 @@
+"""The clearing mission: one world, one arm backend, the sensor, a scorer, the motion planner, the tree.
+
+:class:`Mission` builds everything a run needs from the config and a scene, owns the behavior tree
+(``behaviors.tree.create_mission_tree`` over the real leaves of ``behaviors``) and runs it:
+
+- :meth:`Mission.tick` ticks the tree once, then lets the world catch up: a compute job a leaf started
+  (perception, proposals, selection, planning) is waited for here, outside the leaf, and the backend is
+  stepped while an arm or tool is busy: one control period per tick in lockstep mode (``pgs tick``),
+  until idle otherwise (``pgs clear``).
+- :meth:`Mission.run` ticks until the tree's ``MissionOver`` leaf ends the mission, then logs ``end``
+  and writes ``summary.json``.
+
+The simulator's ground truth (which object moved where) is read for the event log and the score only
+(``attempt.object``, ``removed``); every decision uses the sensor and the tool sensors.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import py_trees
+
+from executive.config import PgsConfig
+from executive.events import EventLog
+from executive.metrics import summarize, write_summary
+from executive.tracking import ObjectTracker
+
+#: Blackboard keys the mission shows (``pgs tick`` prints the ones that change).
+SHOWN_KEYS = ("/mission/cycle", "/mission/objects_left", "/mission/attempts", "/mission/successes", "/mission/pushes",
+              "/mission/action", "/mission/target", "/mission/last_failure", "/mission/done", "/mission/end_reason")
+
+
+@dataclass(frozen=True)
+class Method:
+    """Which actions a method may use (the paper's Table IV rows)."""
+
+    name: str
+    grasp: bool
+    suction: bool
+    push: bool
+
+    def allows(self, tool_kind: str) -> bool:
+        return self.grasp if tool_kind == "gripper" else self.suction
+
+
+METHODS: dict[str, Method] = {
+    "pgs": Method("pgs", True, True, True),
+    "grasp-suction": Method("grasp-suction", True, True, False),
+    "grasp-only": Method("grasp-only", True, False, False),
+    "suction-only": Method("suction-only", False, True, False),
+}
+SCORERS = ("analytic", "learned")
+
+
+class MissionError(ValueError):
+    """A mission that cannot be set up as asked (unknown method, missing model); one line."""
+
+
+class Mission:
+    """A clearing mission on ``scene`` (see the module docstring).
+
+    Args:
+        cfg: settings (``robot.backend`` picks the arm backend).
+        scene: a :class:`robot.scene.Scene`.
+        seed: randomness of the scene build, the sensor noise, the proposals and the planner.
+        method: a key of :data:`METHODS`.
+        scorer: ``analytic`` | ``learned``.
+        max_attempts: prehensile-attempt budget (default: the paper's protocol for the object count).
+        out_dir: where ``mission.jsonl``, ``summary.json`` and the pictures go (None: nothing written).
+        video: an ``.mp4`` path to record the mission from the viewing camera.
+        model_dir: the learned scorer's weights (default: the shipped ones).
+    """
+
+    def __init__(self, cfg: PgsConfig, scene, seed: int = 0, method: str = "pgs", scorer: str = "analytic",
+                 max_attempts: int | None = None, out_dir: str | Path | None = None, video: str | Path | None = None,
+                 model_dir: str | Path | None = None):
+        from behaviors.leaves import MissionLeafFactory
+        from behaviors.tree import create_mission_tree
+        from perception.sensor import DepthSensor
+        from planning.motion import MotionPlanner
+        from planning.reachability import Reachability
+        from robot.backends.registry import make_backend
+        from robot.model import RobotModel
+        from robot.scene import build_scene_world, config_for_scene
+
+        if method not in METHODS:
+            raise MissionError(f"method {method!r} is not valid (valid: {', '.join(METHODS)})")
+        if scorer not in SCORERS:
+            raise MissionError(f"scorer {scorer!r} is not valid (valid: {', '.join(SCORERS)})")
+        self.cfg = cfg = config_for_scene(cfg, scene)
+        self.scene = scene
+        self.seed = int(seed)
+        self.method = METHODS[method]
+        self.rng = np.random.default_rng(seed)
+        self.out_dir = Path(out_dir) if out_dir is not None else None
+        if self.out_dir is not None:
+            self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.world = build_scene_world(cfg, scene, self.rng)
+        self.backend = make_backend(cfg.robot.backend, self.world, cfg)
+        self.robot = RobotModel(self.world.desc)
+        self.planner = MotionPlanner(cfg, self.robot)
+        self.reach = Reachability.load_or_build(self.robot, cfg)
+        self.scorer = make_scorer(scorer, cfg, model_dir)
+        self.scorer_name = scorer
+        self.home = {arm: np.asarray(getattr(cfg.robot.home, arm), float) for arm in ("left", "right")}
+        self.tools = {arm: self.world.desc.tools[arm] for arm in ("left", "right")}
+        self.budget = int(max_attempts) if max_attempts is not None else cfg.mission.attempt_budget(len(scene.objects))
+        if self.budget < 1:
+            raise MissionError(f"max attempts must be at least 1, got {self.budget}")
+        self.tracker = ObjectTracker(cfg.mission.track_radius)
+        self.log = EventLog(self.out_dir / "mission.jsonl" if self.out_dir else None, lambda: self.backend.time_s)
+        self.compute_s = 0.0  # [s] wall time of compute jobs (perception, proposals, selection, planning)
+        self.done = False
+        self.end_reason = ""
+        # What the leaves of the current cycle pass on to each other (see behaviors/).
+        self.perception = None  # behaviors.perceive.Perception of the latest step
+        self.proposals = None  # perception.scorer.Proposals of the latest step
+        self.action = None  # behaviors.select.PickAction being executed
+        self.push_action = None  # behaviors.select.PushAction being executed
+        self.wanted: int | None = None  # instance id the selection wanted but could not pick
+        self.attempts = 0
+        self.successes = 0
+        self.pushes = 0
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pgs-job")
+        # The sensor renders in the job thread (an OpenGL context is current in one thread only).
+        self.sensor = self._executor.submit(DepthSensor, self.world, cfg).result()
+        self._pending: Future | None = None
+        self._pending_t0 = 0.0
+        self._wait_until = 0.0
+        self._recorder = None
+        self.blackboard = py_trees.blackboard.Client(name="Mission")
+        for key in SHOWN_KEYS:
+            self.blackboard.register_key(key, access=py_trees.common.Access.WRITE)
+        self._bb_set(cycle=0, objects_left=len(scene.objects), attempts=0, successes=0, pushes=0, action="", target="",
+                     last_failure="", done=False, end_reason="")
+        self.tree = create_mission_tree(MissionLeafFactory(self), push=self.method.push)
+        self.behaviour_tree = py_trees.trees.BehaviourTree(self.tree)
+        self.snapshot = py_trees.visitors.SnapshotVisitor()
+        self.behaviour_tree.visitors.append(self.snapshot)
+        self.behaviour_tree.setup()
+        if video is not None:
+            from robot.backends.recorder import VideoRecorder
+
+            self._recorder = VideoRecorder(self.backend, video)
+        self.log.emit("start", method=self.method.name, seed=self.seed, objects=len(scene.objects), budget=self.budget,
+                      backend=self.backend.name, scorer=scorer, tools={a: t.kind for a, t in self.tools.items()})
+
+    # ------------------------------------------------------------------ services for the leaves
+    def _bb_set(self, **values) -> None:
+        for k, v in values.items():
+            self.blackboard.set(f"/mission/{k}", v)
+
+    def note(self, **values) -> None:
+        """Update shown mission keys on the blackboard."""
+        self._bb_set(**values)
+
+    def submit(self, fn: Callable[[], object]) -> Future:
+        """Run ``fn`` as the tree's compute job (one at a time); the runner waits for it after the tick."""
+        if self._pending is not None and not self._pending.done():
+            raise RuntimeError("a compute job is already running")  # a bug in a leaf
+        self._pending_t0 = time.perf_counter()
+        self._pending = self._executor.submit(fn)
+        return self._pending
+
+    def wait_sim(self, duration_s: float) -> float:
+        """Ask the runner to let ``duration_s`` [s] of simulated time pass; returns the time it ends [s]."""
+        self._wait_until = max(self._wait_until, self.backend.time_s + duration_s)
+        return self._wait_until
+
+    def q_full(self) -> np.ndarray:
+        """The robot's full configuration now (Pinocchio order), fingers from the width sensor."""
+        q = self.robot.compose({arm: self.backend.q(arm) for arm in ("left", "right")})
+        for arm, tool in self.tools.items():
+            if tool.kind == "gripper":
+                half = 0.5 * self.backend.tool(arm).finger_width_m
+                for name in tool.finger_joints:
+                    q[self.robot.model.idx_qs[self.robot.model.getJointId(name)]] = half
+        return q
+
+    def plan(self, request, purpose: str):
+        """Plan a :class:`planning.motion.PlanRequest` and log a ``plan`` event; returns the PlanResult."""
+        result = self.planner.plan(request)
+        self.log.emit("plan", ok=result.success, ms=round(float(result.timings_ms.get("total", sum(result.timings_ms.values()))), 2),
+                      reason=result.reason, stage=result.stage, arm=request.arm, purpose=purpose,
+                      duration_s=round(result.trajectory.duration, 3) if result.trajectory is not None else None)
+        return result
+
+    def at_home(self, arm: str, tol: float = 0.02) -> bool:
+        return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)
+
+    def removed_objects(self) -> list[str]:
+        """Objects that have left the table (simulator truth, for the score only)."""
+        t = self.cfg.world.table
+        (x0, x1), (y0, y1) = t.x_range, t.y_range
+        out = []
+        for name, T in self.backend.object_poses().items():
+            x, y, z = T[:3, 3]
+            held = any(self.backend.held_object(a) == name for a in ("left", "right"))
+            if held or z < -0.02 or not (x0 <= x <= x1 and y0 <= y <= y1):
+                out.append(name)
+        return out
+
+    def picture_path(self, kind: str) -> Path | None:
+        if self.out_dir is None or not self.cfg.mission.pictures:
+            return None
+        d = self.out_dir / "perception"
+        d.mkdir(exist_ok=True)
+        return d / f"{kind}_{self.tracker.step:03d}.png"
+
+    # ------------------------------------------------------------------ running
+    def tick(self, lockstep: bool = False) -> py_trees.common.Status:
+        """One tick of the tree, then the world catches up (see the module docstring)."""
+        self.behaviour_tree.tick()
+        if self._pending is not None:
+            self._pending.result()  # a bug in a job raises here
+            self.compute_s += time.perf_counter() - self._pending_t0
+            self._pending = None
+        elif lockstep:
+            if not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9:
+                self.backend.step()
+        else:
+            if not self.backend.idle:
+                self.backend.run_until_idle(timeout_s=120.0)
+            if self.backend.time_s < self._wait_until - 1e-9:
+                self.backend.run_for(self._wait_until - self.backend.time_s)
+        return self.tree.status
+
+    def finish(self, reason: str) -> None:
+        """Called by the MissionOver leaf."""
+        self.done = True
+        self.end_reason = reason
+        self._bb_set(done=True, end_reason=reason)
+
+    def run(self, max_ticks: int = 1_000_000) -> dict:
+        """Tick until the mission is over; returns the summary."""
+        ticks = 0
+        while not self.done and ticks < max_ticks:
+            self.tick()
+            ticks += 1
+        if not self.done:
+            self.finish(f"stopped after {ticks} ticks")
+        return self.close()
+
+    def close(self) -> dict:
+        """Log ``end``, write ``summary.json``, release the renderer and the video."""
+        removed = self.removed_objects()
+        self.log.emit("end", reason=self.end_reason, removed=len(removed), removed_objects=sorted(removed),
+                      compute_s=round(self.compute_s, 3))
+        self.log.close()
+        summary = summarize(self.log.events)
+        summary["compute_time_s"] = round(self.compute_s, 2)
+        total = summary["sim_time_s"] + self.compute_s
+        summary["mpph_with_compute"] = round(summary["successes"] / (total / 3600.0), 1) if total > 0 else 0.0
+        summary["backend"] = self.backend.name
+        summary["scorer"] = self.scorer_name
+        if self.out_dir is not None:
+            write_summary(summary, self.out_dir / "summary.json")
+        if self._recorder is not None:
+            self._recorder.close()
+            self._recorder = None
+        self._executor.submit(self.sensor.close).result()
+        self._executor.shutdown(wait=True)
+        return summary
+
+
+def make_scorer(name: str, cfg: PgsConfig, model_dir: str | Path | None = None):
+    """The proposal scorer ``analytic`` or ``learned`` (the shipped PGS network, or ``model_dir``)."""
+    if name == "analytic":
+        from perception.scorer import AnalyticScorer
+
+        return AnalyticScorer(cfg)
+    try:
+        from perception.pgsnet.scorer import LearnedScorer
+    except ImportError as e:  # the network package is optional until it ships
+        raise MissionError(f"scorer 'learned' is not available ({e})") from None
+    return LearnedScorer.load(cfg, model_dir)

@@ -1,0 +1,79 @@
+"""Which perceived instance is which object, from one perception step to the next.
+
+The robot has no object identities (the simulator's are for scoring only): a remembered object is a
+table position. An instance within ``radius`` [m] (horizontally) of a remembered object is that object;
+after a push the object is expected where the push should have moved it. The tracker keeps, per object,
+the pushes it received and whether it was given up (the paper: at most 2 pushes per object, then it
+counts as failed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class TrackedObject:
+    """An object the mission remembers: its expected centroid (world xy [m]) and its history."""
+
+    key: int
+    xy: np.ndarray
+    #: where else it may be: after a push, where it was (a push can fail to move it) [m]
+    xy_before_push: np.ndarray | None = None
+    pushes: int = 0
+    given_up: bool = False
+    failed_attempts: int = 0
+    failed_kinds: dict = field(default_factory=dict)  # grasp|suction -> failed attempts with that tool
+    seen: int = 0  # perception step it was last matched
+
+
+@dataclass
+class ObjectTracker:
+    radius: float  # [m]
+    objects: list[TrackedObject] = field(default_factory=list)
+    step: int = 0
+    _next_key: int = 0
+
+    def update(self, centroids: dict[int, np.ndarray]) -> dict[int, TrackedObject]:
+        """Match this step's instances (id -> world centroid) to remembered objects, greedily by distance;
+        unmatched instances become new objects. Returns instance id -> tracked object."""
+        self.step += 1
+        pairs = []
+        for iid, c in centroids.items():
+            for k, obj in enumerate(self.objects):
+                d = float(np.linalg.norm(np.asarray(c[:2]) - obj.xy))
+                if obj.xy_before_push is not None:
+                    d = min(d, float(np.linalg.norm(np.asarray(c[:2]) - obj.xy_before_push)))
+                if d <= self.radius:
+                    pairs.append((d, iid, k))
+        pairs.sort()
+        out: dict[int, TrackedObject] = {}
+        used: set[int] = set()
+        for _, iid, k in pairs:
+            if iid in out or k in used:
+                continue
+            obj = self.objects[k]
+            obj.xy = np.asarray(centroids[iid][:2], float).copy()
+            obj.xy_before_push = None
+            obj.seen = self.step
+            out[iid] = obj
+            used.add(k)
+        for iid, c in centroids.items():
+            if iid not in out:
+                obj = TrackedObject(self._next_key, np.asarray(c[:2], float).copy(), seen=self.step)
+                self._next_key += 1
+                self.objects.append(obj)
+                out[iid] = obj
+        return out
+
+    def expect_moved(self, obj: TrackedObject, displacement_xy: np.ndarray) -> None:
+        """After a push: the object should now lie ``displacement_xy`` [m] further (or, if the push did
+        not move it, where it was)."""
+        obj.xy_before_push = obj.xy.copy()
+        obj.xy = obj.xy + np.asarray(displacement_xy, float)[:2]
+
+    def active(self) -> list[TrackedObject]:
+        """Objects seen in the latest step and not given up."""
+        return [o for o in self.objects if o.seen == self.step and not o.given_up]
