@@ -78,6 +78,18 @@ class Wait:
 
 
 @dataclass
+class Planned:
+    """Plan a motion of ``arm`` when this step is reached (from the state then, once the arm is at
+    rest), then follow it. ``plan()`` runs as a compute job and returns a Trajectory, or None (nothing
+    to do; with ``required`` that fails the script)."""
+
+    arm: str
+    plan: Callable[[], Trajectory | None]
+    label: str = "planned move"
+    required: bool = False
+
+
+@dataclass
 class Script:
     """Robot steps run in order; ``failure`` is (stage, reason) when planning the script failed."""
 
@@ -94,6 +106,8 @@ class ScriptRunner:
         self.index = 0
         self._started = False
         self._t_end = 0.0
+        self._job = None  # a Planned step's planning job
+        self._move = None  # a Planned step's trajectory
         self.reason = ""
 
     def _start(self, step) -> None:
@@ -106,18 +120,41 @@ class ScriptRunner:
             self._t_end = b.time_s + step.timeout_s
         elif isinstance(step, Wait):
             self._t_end = self.mission.wait_sim(step.seconds)
+        elif isinstance(step, Planned):
+            self._job = None
+            self._move = None
 
     def _done(self, step) -> tuple[bool, str]:
         b = self.mission.backend
         if isinstance(step, Move):
-            status = [b.motion(t.arm) for t in step.trajectories]
-            if any(s.busy for s in status):
-                return False, ""
-            bad = [s for s in status if not s.succeeded]
-            return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
+            return self._moved(step.trajectories)
         if isinstance(step, ToolCommand):
             return (not b.tool(step.arm).busy) or b.time_s >= self._t_end - 1e-9, ""
+        if isinstance(step, Planned):
+            if self._move is not None:
+                return self._moved([self._move])
+            if self._job is None:
+                if b.motion(step.arm).busy:
+                    return False, ""
+                self._job = self.mission.submit(step.plan)
+                return False, ""
+            if not self._job.done():
+                return False, ""
+            traj = self._job.result()
+            if traj is None:
+                return True, "no motion could be planned" if step.required else ""
+            self._move = traj
+            b.start(traj)
+            return self._moved([traj])
         return b.time_s >= self._t_end - 1e-9, ""
+
+    def _moved(self, trajectories) -> tuple[bool, str]:
+        b = self.mission.backend
+        status = [b.motion(t.arm) for t in trajectories]
+        if any(s.busy for s in status):
+            return False, ""
+        bad = [s for s in status if not s.succeeded]
+        return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
 
     def advance(self) -> Status:
         """Start or poll the current step; SUCCESS when all are done, FAILURE when a motion failed."""

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import MissionLeaf, Move, Script, ScriptLeaf, ToolCommand, Wait
+from behaviors.base import MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.transforms import make_T, rpy_to_matrix
@@ -89,16 +89,20 @@ class Lift(ScriptLeaf):
         q = m.q_full()
         cloud = m.perception.capture.cloud
         T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
-        for h in (m.cfg.mission.lift_height, 0.5 * m.cfg.mission.lift_height):
-            res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, h]), cloud=cloud, exclude=a.exclude,
-                                     attached=a.attached, allow=None, speed=m.cfg.mission.carry_speed, seed=m.seed), "lift")
-            if res.success:
-                return Script([Move([res.trajectory], label="lift")])
-        res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.lift_height]), cloud=cloud,
-                                 exclude=a.exclude, allow=AllowedRegion(T[:3, 3], 0.08), speed=m.cfg.mission.carry_speed,
-                                 seed=m.seed), "lift")
-        if res.success:
-            return Script([Move([res.trajectory], label="lift")])
+        near = AllowedRegion(T[:3, 3], 0.08)
+        h = m.cfg.mission.lift_height
+        # Most careful first: the perceived scene and the held object's box; then the object's
+        # neighbourhood allowed; then the table only (a short vertical lift rarely hits anything the
+        # stale cloud still shows where the object was).
+        tries = [dict(cloud=cloud, attached=a.attached), dict(cloud=cloud, attached=a.attached, allow=near),
+                 dict(cloud=None, attached=a.attached), dict(cloud=None, attached=None)]
+        res = None
+        for kw in tries:
+            for height in (h, 0.6 * h):
+                res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
+                                         speed=m.cfg.mission.carry_speed, seed=m.seed, **kw), "lift")
+                if res.success:
+                    return Script([Move([res.trajectory], label="lift")])
         return Script(failure=("plan", f"lift: {res.reason}"))
 
     def plan_failed(self, script, stage, reason) -> Status:
@@ -139,9 +143,10 @@ class Place(ScriptLeaf):
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
         last = None
-        for yaw in (yaw_now, 0.0, np.pi / 2):
+        tries = [(yaw, attached) for attached in (a.attached, None) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        for yaw, attached in tries:
             T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
-            last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=a.attached,
+            last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=attached,
                                       speed=m.cfg.mission.carry_speed, seed=m.seed), "place")
             if last.success:
                 release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
@@ -168,18 +173,16 @@ class RecoverAttempt(ScriptLeaf):
 
     def compute(self) -> Script:
         m, a = self.mission, self.mission.action
-        steps = []
-        if m.backend.motion(a.arm).busy:
-            m.backend.stop(a.arm)
         release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
-        steps.append(ToolCommand(a.arm, release, label="release", timeout_s=2.0))
-        q = m.q_full()
-        T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
-        res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.retreat_height]), cloud=m.perception.capture.cloud,
-                                 allow=AllowedRegion(T[:3, 3], 0.08), seed=m.seed), "recover")
-        if res.success:
-            steps.append(Move([res.trajectory], label="back off"))
-        return Script(steps)
+
+        def back_off():
+            q = m.q_full()
+            T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+            res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.retreat_height]),
+                                     cloud=m.perception.capture.cloud, allow=AllowedRegion(T[:3, 3], 0.08), seed=m.seed), "recover")
+            return res.trajectory if res.success else None
+
+        return Script([ToolCommand(a.arm, release, label="release", timeout_s=2.0), Planned(a.arm, back_off, label="back off")])
 
     def _close(self) -> Status:
         m, a = self.mission, self.mission.action

@@ -142,8 +142,9 @@ class SelectPrehensile(JobLeaf):
                           "stage": result.stage, "reason": result.reason})
             if not result.success:
                 continue
-            pts = perc.capture.cloud[perc.segmentation.labels == inst]
             T_reached = result.T_world_tcp
+            near = np.linalg.norm(perc.capture.cloud[:, :2] - T_reached[:2, 3], axis=1) <= cfg.held_radius
+            pts = perc.capture.cloud[(perc.segmentation.labels == inst) & near]
             width = float(props.grasps.width[i]) if kind == "grasp" else 0.0
             obj = tracked.get(inst)
             return PickAction(kind, arm, T_reached, width, score, inst, obj, result.trajectory, held_box(pts, T_reached, arm),

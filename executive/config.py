@@ -917,6 +917,7 @@ class MissionConfig:
     max_candidates: int  # prehensile proposals tried with IK + a plan per selection
     max_push_candidates: int  # push proposals tried with a plan per selection
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
+    held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
     push_approach: float  # [m] the tool comes down onto the push start from this high
     push_retreat: float  # [m] lift after a push stroke
     retreat_height: float  # [m] lift after a failed attempt
@@ -946,6 +947,7 @@ class MissionConfig:
         _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")
+        _check(0.01 <= self.held_radius <= 0.3, "held_radius", f"must be in [0.01, 0.3] m, got {self.held_radius}")
         _check(0.005 <= self.track_radius <= 0.2, "track_radius", f"must be in [0.005, 0.2] m, got {self.track_radius}")
         _check(0.01 <= self.settle_interval_s <= 2.0, "settle_interval_s", f"must be in [0.01, 2] s, got {self.settle_interval_s}")
         _check(0.0005 <= self.settle_depth_change <= 0.1, "settle_depth_change", f"must be in [0.0005, 0.1] m, got {self.settle_depth_change}")

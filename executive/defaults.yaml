@@ -227,6 +227,7 @@ mission:
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
+  held_radius: 0.06               # [m] the held object's collision box: its points this close to the tool
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
   retreat_height: 0.08             # [m]

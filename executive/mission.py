@@ -30,6 +30,8 @@ from executive.events import EventLog
 from executive.metrics import summarize, write_summary
 from executive.tracking import ObjectTracker
 
+#: [s] longest stretch of simulated time between two ticks of a free-running mission
+RUN_SLICE_S = 0.25
 #: Blackboard keys the mission shows (``pgs tick`` prints the ones that change).
 SHOWN_KEYS = ("/mission/cycle", "/mission/objects_left", "/mission/attempts", "/mission/successes", "/mission/pushes",
               "/mission/action", "/mission/target", "/mission/last_failure", "/mission/done", "/mission/end_reason")
@@ -224,10 +226,11 @@ class Mission:
             if not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9:
                 self.backend.step()
         else:
-            if not self.backend.idle:
-                self.backend.run_until_idle(timeout_s=120.0)
-            if self.backend.time_s < self._wait_until - 1e-9:
-                self.backend.run_for(self._wait_until - self.backend.time_s)
+            # Free-running: step until the robot is idle (and any wait is over), in slices so the
+            # tree sees a tool command's timeout or a blocked motion as soon as it happens.
+            t_end = self.backend.time_s + RUN_SLICE_S
+            while self.backend.time_s < t_end - 1e-9 and (not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9):
+                self.backend.step()
         return self.tree.status
 
     def finish(self, reason: str) -> None:

@@ -61,7 +61,6 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 10.0
-    spec.option.noslip_iterations = 2
     cam = cfg.world.camera
     spec.visual.global_.offwidth = max(1280, cam.resolution[0])
     spec.visual.global_.offheight = max(960, cam.resolution[1])

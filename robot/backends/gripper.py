@@ -17,6 +17,8 @@ from robot.yumi.description import ToolSpec
 
 #: how long the fingers must be still to count as stopped [s]
 STALL_TIME_S = 0.02
+#: [s] a finger command is over at most this long after its nominal travel time
+COMMAND_MARGIN_S = 0.5
 
 
 class FingerServo:
@@ -43,6 +45,7 @@ class FingerServo:
         self.closing = False
         self.mode = "idle"  # idle | moving | holding
         self._still_s = 0.0
+        self._time_left_s = 0.0
         self._apply_force_limit(tool.max_force)
         self._write(self.setpoint)
 
@@ -78,6 +81,9 @@ class FingerServo:
         self.setpoint = self.width
         self.mode = "moving"
         self._still_s = 0.0
+        # The fingers settle within their travel time plus a margin; past it the command is over
+        # whatever they do (an object wedged between them may keep them jiggling).
+        self._time_left_s = abs(self.target - self.width) / self.width_rate + COMMAND_MARGIN_S
 
     def _apply_force_limit(self, force: float) -> None:
         self.model.actuator_forcerange[self.act] = np.array([-force, force])
@@ -99,11 +105,14 @@ class FingerServo:
         self._write(self.setpoint)
         still = abs(self.width_speed) < self.cfg.stall_speed_m_s
         self._still_s = self._still_s + dt if still else 0.0
-        if self._still_s < STALL_TIME_S:
+        self._time_left_s -= dt
+        if self._still_s < STALL_TIME_S and self._time_left_s > 0.0:
             return
         w = self.width
         # Blocked while closing: the servo already pushes with the force limit, the fingers do not move.
         blocked = self.closing and (w - self.setpoint) * self.kp >= 0.95 * self.force and w > self.target + self.cfg.width_tolerance_m
+        if self._time_left_s <= 0.0 and not blocked and self.setpoint != self.target:
+            self.setpoint = self.target
         if blocked:
             self.mode = "holding"
         elif self.setpoint == self.target:
