@@ -33,10 +33,13 @@ class MissionLeaf(py_trees.behaviour.Behaviour):
 
 
 class JobLeaf(MissionLeaf):
-    """Runs :meth:`compute` as a compute job; RUNNING until it is done, then :meth:`finish`."""
+    """Runs :meth:`compute` as a compute job; RUNNING until it is done, then :meth:`finish`.
+    ``job_stage`` is the mission stage its time is booked to."""
+
+    job_stage = "planning"
 
     def initialise(self) -> None:
-        self._future = self.mission.submit(self.compute)
+        self._future = self.mission.submit(self.compute, self.job_stage)
 
     def update(self) -> Status:
         if not self._future.done():
@@ -136,7 +139,7 @@ class ScriptRunner:
             if self._job is None:
                 if b.motion(step.arm).busy:
                     return False, ""
-                self._job = self.mission.submit(step.plan)
+                self._job = self.mission.submit(step.plan, "planning")
                 return False, ""
             if not self._job.done():
                 return False, ""

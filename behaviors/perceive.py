@@ -74,7 +74,7 @@ class Perceive(MissionLeaf):
         self._last_depth = None
         self._frames = 0
         self._resume_at = None
-        self._future = self.mission.submit(self._frame)
+        self._future = self.mission.submit(self._frame, "sensing")
         self._capturing = False
 
     def _frame(self):
@@ -96,7 +96,7 @@ class Perceive(MissionLeaf):
         if self._future is None:  # waiting for the scene to settle
             if m.backend.time_s < self._resume_at - 1e-9:
                 return Status.RUNNING
-            self._future = m.submit(self._frame)
+            self._future = m.submit(self._frame, "sensing")
             return Status.RUNNING
         if not self._future.done():
             return Status.RUNNING
@@ -110,7 +110,7 @@ class Perceive(MissionLeaf):
             still = moved <= cfg.settle_max_pixels
         if still or self._frames >= cfg.settle_max_frames:
             self._capturing = True
-            self._future = m.submit(self._capture)
+            self._future = m.submit(self._capture, "sensing")
             return Status.RUNNING
         self._last_depth = depth
         self._future = None
@@ -137,6 +137,11 @@ class MissionOver(MissionLeaf):
         m = self.mission
         tracked = m.perception.tracked if m.perception is not None else {}
         active = [o for o in tracked.values() if not o.given_up]
+        if not active and tracked and m.attempts < m.budget:
+            revived = m.tracker.revive()
+            if revived:
+                m.log.emit("give_up", revived=len(revived), reason="taken up again: the scene changed since they were given up")
+                active = revived
         if m.attempts >= m.budget:
             m.finish(f"attempt budget spent ({m.attempts}/{m.budget})")
         elif not tracked:
@@ -151,6 +156,8 @@ class MissionOver(MissionLeaf):
 
 class Propose(JobLeaf):
     """Grasp, suction and push proposals for the latest perception (only the method's actions)."""
+
+    job_stage = "proposals"
 
     def compute(self):
         m = self.mission

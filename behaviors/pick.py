@@ -193,7 +193,7 @@ class RecoverAttempt(ScriptLeaf):
                 a.tracked.failed_attempts += 1
                 a.tracked.failed_kinds[a.kind] = a.tracked.failed_kinds.get(a.kind, 0) + 1
                 if a.tracked.failed_attempts >= m.cfg.mission.max_failed_attempts_per_object:
-                    a.tracked.given_up = True
+                    m.tracker.give_up(a.tracked, "failures")
                     m.log.emit("give_up", instance=int(a.instance), centroid=a.tracked.xy.tolist(), pushes=a.tracked.pushes,
                                reason=f"{a.tracked.failed_attempts} failed attempts")
         return Status.SUCCESS

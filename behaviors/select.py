@@ -93,6 +93,8 @@ class SelectPrehensile(JobLeaf):
     """Rank, filter by reach, plan the best few; SUCCESS with ``mission.action`` set, or FAILURE with
     ``mission.wanted`` set to the object that could not be picked."""
 
+    job_stage = "selection"
+
     def compute(self):
         m = self.mission
         props, perc = m.proposals, m.perception
@@ -186,6 +188,8 @@ def props_instance(props, candidate) -> int:
 class SelectPush(JobLeaf):
     """Plan a push for the wanted object (or, failing that, any object that needs one)."""
 
+    job_stage = "selection"
+
     def compute(self):
         m = self.mission
         props, perc = m.proposals, m.perception
@@ -248,9 +252,10 @@ class GiveUp(MissionLeaf):
         if iid is None:
             return Status.SUCCESS
         obj = tracked[iid]
-        obj.given_up = True
         limit = m.cfg.mission.max_pushes_per_object
-        why = "push limit reached" if obj.pushes >= limit else "no prehensile or push action serves it"
+        at_limit = obj.pushes >= limit
+        m.tracker.give_up(obj, "push_limit" if at_limit else "no_action")
+        why = "push limit reached" if at_limit else "no prehensile or push action serves it"
         m.log.emit("give_up", instance=int(iid), centroid=obj.xy.tolist(), pushes=obj.pushes, reason=why)
         self.feedback_message = f"gave up instance {iid}: {why}"
         return Status.SUCCESS

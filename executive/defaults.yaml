@@ -223,7 +223,7 @@ mission:
   gripper_preopen_margin: 0.012    # [m] fingers open this much wider than the proposal while approaching
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
-  max_failed_attempts_per_object: 3
+  max_failed_attempts_per_object: 2
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol

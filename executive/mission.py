@@ -30,6 +30,10 @@ from executive.events import EventLog
 from executive.metrics import summarize, write_summary
 from executive.tracking import ObjectTracker
 
+#: Compute stages whose wall time the mission books (``pgs bench --profile``).
+STAGES = ("sensing", "proposals", "selection", "planning", "other")
+#: failed cycles in a row, without simulated time passing, after which a mission is stuck
+MAX_STALLED_TICKS = 20
 #: [s] longest stretch of simulated time between two ticks of a free-running mission
 RUN_SLICE_S = 0.25
 #: Blackboard keys the mission shows (``pgs tick`` prints the ones that change).
@@ -117,6 +121,7 @@ class Mission:
         self.tracker = ObjectTracker(cfg.mission.track_radius)
         self.log = EventLog(self.out_dir / "mission.jsonl" if self.out_dir else None, lambda: self.backend.time_s)
         self.compute_s = 0.0  # [s] wall time of compute jobs (perception, proposals, selection, planning)
+        self.stage_s = {k: 0.0 for k in STAGES}  # [s] of it per stage
         self.done = False
         self.end_reason = ""
         # What the leaves of the current cycle pass on to each other (see behaviors/).
@@ -133,6 +138,7 @@ class Mission:
         self.sensor = self._executor.submit(DepthSensor, self.world, cfg).result()
         self._pending: Future | None = None
         self._pending_t0 = 0.0
+        self._pending_stage = "other"
         self._wait_until = 0.0
         self._recorder = None
         self.blackboard = py_trees.blackboard.Client(name="Mission")
@@ -161,11 +167,15 @@ class Mission:
         """Update shown mission keys on the blackboard."""
         self._bb_set(**values)
 
-    def submit(self, fn: Callable[[], object]) -> Future:
-        """Run ``fn`` as the tree's compute job (one at a time); the runner waits for it after the tick."""
+    def submit(self, fn: Callable[[], object], stage: str = "other") -> Future:
+        """Run ``fn`` as the tree's compute job (one at a time); the runner waits for it after the tick.
+        ``stage`` (one of :data:`STAGES`) is what its wall time is booked to."""
         if self._pending is not None and not self._pending.done():
             raise RuntimeError("a compute job is already running")  # a bug in a leaf
+        if stage not in STAGES:
+            raise ValueError(f"unknown stage {stage!r} (valid: {', '.join(STAGES)})")
         self._pending_t0 = time.perf_counter()
+        self._pending_stage = stage
         self._pending = self._executor.submit(fn)
         return self._pending
 
@@ -175,8 +185,13 @@ class Mission:
         return self._wait_until
 
     def q_full(self) -> np.ndarray:
-        """The robot's full configuration now (Pinocchio order), fingers from the width sensor."""
-        q = self.robot.compose({arm: self.backend.q(arm) for arm in ("left", "right")})
+        """The robot's full configuration now (Pinocchio order), fingers from the width sensor; joints a
+        contact pushed a hair past their limits are read at the limit."""
+        arms = {}
+        for arm in ("left", "right"):
+            lim = self.robot.limits(arm)
+            arms[arm] = np.clip(self.backend.q(arm), lim.lower, lim.upper)
+        q = self.robot.compose(arms)
         for arm, tool in self.tools.items():
             if tool.kind == "gripper":
                 half = 0.5 * self.backend.tool(arm).finger_width_m
@@ -220,7 +235,9 @@ class Mission:
         self.behaviour_tree.tick()
         if self._pending is not None:
             self._pending.result()  # a bug in a job raises here
-            self.compute_s += time.perf_counter() - self._pending_t0
+            dt = time.perf_counter() - self._pending_t0
+            self.compute_s += dt
+            self.stage_s[self._pending_stage] += dt
             self._pending = None
         elif lockstep:
             if not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9:
@@ -240,11 +257,17 @@ class Mission:
         self._bb_set(done=True, end_reason=reason)
 
     def run(self, max_ticks: int = 1_000_000) -> dict:
-        """Tick until the mission is over; returns the summary."""
-        ticks = 0
+        """Tick until the mission is over; returns the summary. A tree that keeps failing without the
+        world moving on (the same failure over and over) ends the mission as stuck."""
+        ticks = stalled = 0
         while not self.done and ticks < max_ticks:
-            self.tick()
+            t0 = self.backend.time_s
+            status = self.tick()
             ticks += 1
+            stalled = stalled + 1 if status is py_trees.common.Status.FAILURE and self.backend.time_s == t0 else 0
+            if stalled >= MAX_STALLED_TICKS:
+                self.finish(f"stuck: {MAX_STALLED_TICKS} failed cycles in a row without progress "
+                            f"(last: {self.blackboard.get('/mission/last_failure')})")
         if not self.done:
             self.finish(f"stopped after {ticks} ticks")
         return self.close()
@@ -253,10 +276,11 @@ class Mission:
         """Log ``end``, write ``summary.json``, release the renderer and the video."""
         removed = self.removed_objects()
         self.log.emit("end", reason=self.end_reason, removed=len(removed), removed_objects=sorted(removed),
-                      compute_s=round(self.compute_s, 3))
+                      compute_s=round(self.compute_s, 3), stage_s={k: round(v, 3) for k, v in self.stage_s.items()})
         self.log.close()
         summary = summarize(self.log.events)
         summary["compute_time_s"] = round(self.compute_s, 2)
+        summary["compute_by_stage_s"] = {k: round(v, 2) for k, v in self.stage_s.items()}
         total = summary["sim_time_s"] + self.compute_s
         summary["mpph_with_compute"] = round(summary["successes"] / (total / 3600.0), 1) if total > 0 else 0.0
         summary["backend"] = self.backend.name

@@ -24,6 +24,8 @@ class TrackedObject:
     xy_before_push: np.ndarray | None = None
     pushes: int = 0
     given_up: bool = False
+    given_up_reason: str = ""  # push_limit | failures | no_action
+    revived: int = 0  # times it was taken up again after being given up
     failed_attempts: int = 0
     failed_kinds: dict = field(default_factory=dict)  # grasp|suction -> failed attempts with that tool
     seen: int = 0  # perception step it was last matched
@@ -73,6 +75,24 @@ class ObjectTracker:
         not move it, where it was)."""
         obj.xy_before_push = obj.xy.copy()
         obj.xy = obj.xy + np.asarray(displacement_xy, float)[:2]
+
+    def give_up(self, obj: TrackedObject, reason: str) -> None:
+        obj.given_up = True
+        obj.given_up_reason = reason
+
+    def revive(self, max_revivals: int = 1) -> list[TrackedObject]:
+        """Take up again the objects of the latest step given up for failed attempts or for lack of
+        an action (not those that used up their pushes), at most ``max_revivals`` times each: the
+        scene around them has changed since. Returns them."""
+        out = []
+        for o in self.objects:
+            if o.seen == self.step and o.given_up and o.given_up_reason != "push_limit" and o.revived < max_revivals:
+                o.given_up, o.given_up_reason = False, ""
+                o.revived += 1
+                o.failed_attempts = 0
+                o.failed_kinds = {}
+                out.append(o)
+        return out
 
     def active(self) -> list[TrackedObject]:
         """Objects seen in the latest step and not given up."""
