@@ -19,9 +19,9 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[dev]'
 	@touch $(STAMP)
 
+# The main job: a clearing mission, 14 random objects (seed 1), MuJoCo backend, analytic scorer.
 demo: $(STAMP)
-	$(PGS) model show
-	$(PGS) model render --out $(OUT)
+	$(PGS) clear --objects 14 --seed 1 --backend mujoco --scorer analytic --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest

@@ -27,7 +27,8 @@ class Perception:
 
 
 class Retract(ScriptLeaf):
-    """Both arms home (out of the camera's view) before perceiving; a low arm first lifts straight up."""
+    """Arms in the camera's view go home (out of it) before perceiving; a low arm first lifts
+    straight up. An arm already out of the view (e.g. over its drop-off bin) stays where it is."""
 
     stage = "retract"
 
@@ -37,7 +38,7 @@ class Retract(ScriptLeaf):
         moves = []
         q = m.q_full()
         for arm in ("left", "right"):
-            if m.at_home(arm):
+            if m.at_home(arm) or not m.arm_in_view(arm):  # an arm outside the camera's view may stay
                 continue
             q_arm_start = q.copy()
             steps = []

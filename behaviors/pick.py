@@ -100,7 +100,7 @@ class Lift(ScriptLeaf):
         for kw in tries:
             for height in (h, 0.6 * h):
                 res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
-                                         speed=m.cfg.mission.carry_speed, seed=m.seed, **kw), "lift")
+                                         speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **kw), "lift")
                 if res.success:
                     return Script([Move([res.trajectory], label="lift")])
         return Script(failure=("plan", f"lift: {res.reason}"))
@@ -147,7 +147,7 @@ class Place(ScriptLeaf):
         for yaw, attached in tries:
             T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
             last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=attached,
-                                      speed=m.cfg.mission.carry_speed, seed=m.seed), "place")
+                                      speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed), "place")
             if last.success:
                 release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
                 return Script([Move([last.trajectory], label="to bin"),

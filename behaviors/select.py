@@ -126,12 +126,15 @@ class SelectPrehensile(JobLeaf):
             return None, [], self._wanted_without_candidates()
         candidates.sort(key=lambda c: -c[0])
         wanted = next(props_instance(props, c) for c in candidates)
-        reachable = [c for c in candidates if c[1]]
-        tried = []
         q = m.q_full()
         cloud = perc.capture.cloud
         cfg = m.cfg.mission
-        for _, _, kind, arm, i in reachable[: cfg.max_candidates]:
+        # The reachability map first (it errs toward reachable); exact IK decides. A few the map calls
+        # out of reach get an exact try after them.
+        reachable = [c for c in candidates if c[1]][: cfg.max_candidates]
+        reachable += [c for c in candidates if not c[1]][: cfg.max_unmapped_candidates]
+        tried = []
+        for _, _, kind, arm, i in reachable:
             p = props.grasps if kind == "grasp" else props.suctions
             score = float(p.score[i])
             T = np.array(p.T_world_tcp[i], dtype=float)

@@ -231,7 +231,8 @@ class CollisionConfig:
 
     octree_resolution: float  # [m] leaf size of the scene octree built from the point cloud
     table_clearance: float  # [m] cloud points below this height belong to the table box, not the octree
-    padding: float  # [m] security margin between the robot and the table, bins and scene
+    padding: float  # [m] security margin between the robot and the bins and scene
+    table_padding: float  # [m] security margin between the robot and the table top
     robot_filter_margin: float  # [m] cloud points this close to the robot's own shapes are dropped
     allow_radius: float  # [m] horizontal radius around the target left out for the tool near the end of an approach
     allow_distance: float  # [m] last part of an approach during which that neighbourhood is allowed
@@ -241,6 +242,7 @@ class CollisionConfig:
         _check(0.002 <= self.octree_resolution <= 0.05, "octree_resolution", f"must be in [0.002, 0.05] m, got {self.octree_resolution}")
         _check(0.0 <= self.table_clearance <= 0.03, "table_clearance", f"must be in [0, 0.03] m, got {self.table_clearance}")
         _check(0.0 <= self.padding <= 0.05, "padding", f"must be in [0, 0.05] m, got {self.padding}")
+        _check(0.0 <= self.table_padding <= 0.05, "table_padding", f"must be in [0, 0.05] m, got {self.table_padding}")
         _check(0.0 <= self.robot_filter_margin <= 0.05, "robot_filter_margin", f"must be in [0, 0.05] m, got {self.robot_filter_margin}")
         _check(0.0 <= self.allow_radius <= 0.2, "allow_radius", f"must be in [0, 0.2] m, got {self.allow_radius}")
         _check(0.0 <= self.allow_distance <= 0.2, "allow_distance", f"must be in [0, 0.2] m, got {self.allow_distance}")
@@ -903,18 +905,32 @@ class ProposalsConfig:
 
 # --- mission ---
 @dataclass(frozen=True)
+class CarrySpeedConfig:
+    """Fractions (0, 1] of the joint limits while carrying: a gripper squeezes, a suction cup only pulls."""
+
+    grasp: float
+    suction: float
+
+    def __post_init__(self):
+        for name in ("grasp", "suction"):
+            v = getattr(self, name)
+            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+
+
+@dataclass(frozen=True)
 class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
     approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
     lift_height: float  # [m] straight lift after the tool engaged
-    carry_speed: float  # fraction (0, 1] of the joint limits while holding an object
+    carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
     gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
     centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
     max_failed_attempts_per_object: int  # failed attempts after which an object is given up
     max_candidates: int  # prehensile proposals tried with IK + a plan per selection
+    max_unmapped_candidates: int  # then this many the reachability map calls out of reach
     max_push_candidates: int  # push proposals tried with a plan per selection
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
     held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
@@ -936,14 +952,13 @@ class MissionConfig:
         for name in ("approach_distance", "lift_height", "push_approach", "push_retreat", "retreat_height"):
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
-        for name in ("carry_speed", "push_speed"):
-            v = getattr(self, name)
-            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+        _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
         _check(0.001 <= self.centre_sigma <= 1.0, "centre_sigma", f"must be in [0.001, 1] m, got {self.centre_sigma}")
         _check(1 <= self.max_failed_attempts_per_object <= 100, "max_failed_attempts_per_object",
                f"must be in [1, 100], got {self.max_failed_attempts_per_object}")
+        _check(0 <= self.max_unmapped_candidates <= 100, "max_unmapped_candidates", f"must be in [0, 100], got {self.max_unmapped_candidates}")
         _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")

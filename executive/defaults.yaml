@@ -58,7 +58,8 @@ planning:
   collision:
     octree_resolution: 0.01        # [m] scene octree leaf size
     table_clearance: 0.004         # [m] cloud points lower than this are table, covered by the table box
-    padding: 0.005                 # [m] margin to the table, bins and scene
+    padding: 0.005                 # [m] margin to the bins and the scene
+    table_padding: 0.002           # [m] margin to the table top (known exactly; fingertips go within 3 mm of it)
     robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
     allow_radius: 0.07             # [m] target neighbourhood (horizontal radius) the tool may touch (covers the gripper housing) ...
     allow_distance: 0.06           # [m] ... during the last centimetres of an approach (fingers reach 22 mm past the TCP)
@@ -218,12 +219,13 @@ proposals:
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
   lift_height: 0.10                # [m]
-  carry_speed: 0.4                 # fraction of the joint limits while holding an object (lift, to the bin)
+  carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes
   gripper_preopen_margin: 0.012    # [m] fingers open this much wider than the proposal while approaching
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
   max_failed_attempts_per_object: 2
+  max_unmapped_candidates: 3       # then this many the reachability map calls out of reach (exact IK decides)
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol

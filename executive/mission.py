@@ -141,6 +141,7 @@ class Mission:
         self._pending_stage = "other"
         self._wait_until = 0.0
         self._recorder = None
+        self._view = None
         self.blackboard = py_trees.blackboard.Client(name="Mission")
         for key in SHOWN_KEYS:
             self.blackboard.register_key(key, access=py_trees.common.Access.WRITE)
@@ -206,6 +207,40 @@ class Mission:
                       reason=result.reason, stage=result.stage, arm=request.arm, purpose=purpose,
                       duration_s=round(result.trajectory.duration, 3) if result.trajectory is not None else None)
         return result
+
+    def arm_in_view(self, arm: str) -> bool:
+        """Whether any part of ``arm`` (links and tool, by bounding spheres) is in the overhead camera's view."""
+        import pinocchio as pin
+
+        if self._view is None:
+            from perception.camera import PinholeCamera
+            from robot.world import OVERHEAD_CAMERA
+
+            w, h = self.cfg.world.camera.resolution
+            camera = PinholeCamera.from_mujoco(self.world.model, self.world.data, OVERHEAD_CAMERA, w, h)
+            gm = self.robot.geom_model
+            radii, ids = {"left": [], "right": []}, {"left": [], "right": []}
+            for k, g in enumerate(gm.geometryObjects):
+                link = self.robot.model.frames[g.parentFrame].name
+                side = next((a for a in ("left", "right") if link.endswith(f"_{a[0]}") or f"_{a[0]}_" in link), None)
+                if side is None:
+                    continue
+                geo = g.geometry
+                if hasattr(geo, "halfSide"):
+                    rad = float(np.linalg.norm(geo.halfSide))
+                elif hasattr(geo, "halfLength"):
+                    rad = float(np.hypot(geo.radius, geo.halfLength))
+                else:
+                    rad = float(geo.radius)
+                radii[side].append(rad)
+                ids[side].append(k)
+            self._view = (camera, {a: (np.array(ids[a]), np.array(radii[a])) for a in ids}, self.robot.geom_model.createData())
+        camera, parts, gdata = self._view
+        ids, radii = parts[arm]
+        model, data = self.robot.model, self.robot.model.createData()
+        pin.updateGeometryPlacements(model, data, self.robot.geom_model, gdata, self.q_full())
+        centres = np.array([gdata.oMg[int(k)].translation for k in ids])
+        return bool(np.any(camera.spheres_in_view(centres, radii)))
 
     def at_home(self, arm: str, tol: float = 0.02) -> bool:
         return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)

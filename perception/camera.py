@@ -57,6 +57,18 @@ class PinholeCamera:
             uv = (pc[:, :2] / z[:, None]) * np.diag(self.K)[:2] + self.K[:2, 2]
         return uv, z
 
+    def spheres_in_view(self, centres_world: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(N,) bool: which spheres (world centres (N, 3), radii (N,) [m]) reach into the view frustum."""
+        pc = self.world_to_camera(np.atleast_2d(centres_world))
+        r = np.asarray(radii, float)
+        tx = 0.5 * self.width / self.K[0, 0]
+        ty = 0.5 * self.height / self.K[1, 1]
+        x, y, z = pc[:, 0], pc[:, 1], pc[:, 2]
+        outside = z < -r
+        for t, c in ((tx, x), (tx, -x), (ty, y), (ty, -y)):
+            outside |= (c - t * z) / np.sqrt(1.0 + t * t) > r
+        return ~outside
+
     def pixel_of(self, p_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest pixel ``(rows, cols)`` (int arrays) of world points (may lie outside the image)."""
         uv, _ = self.project(p_world)

@@ -285,7 +285,8 @@ class ArmChecker:
             for name, center, half in world.static:
                 # Grown by the padding (broad phase ignores security margins); the octree's voxels already
                 # over-approximate the points by up to one leaf.
-                box = coal.Box(*(2 * (half + pad)))
+                grow = world.settings.table_padding if name == "table" else pad
+                box = coal.Box(*(2 * (half + grow)))
                 env_ids.append(gm.addGeometryObject(pin.GeometryObject(name, 0, 0, pin.SE3(np.eye(3), center), box)))
                 self.names.append(name)
         scene_id = allowed_id = attached_id = None

@@ -101,11 +101,15 @@ def cmd_tick(args) -> int:
 
     if args.steps is not None and args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
+    if args.until is not None:
+        from behaviors.leaves import MissionLeafFactory
+        from behaviors.tree import create_mission_tree
+
+        method = METHODS.get(args.method, METHODS["pgs"])
+        names = [b.name for b in create_mission_tree(MissionLeafFactory(None), push=method.push).iterate()]
+        if args.until not in names:
+            raise UsageError(f"--until: no node {args.until!r} in the tree (valid: {', '.join(dict.fromkeys(names))})")
     mission = build_mission(args)
-    names = [b.name for b in mission.tree.iterate()]
-    if args.until is not None and args.until not in names:
-        mission.close()
-        raise UsageError(f"--until: no node {args.until!r} in the tree (valid: {', '.join(dict.fromkeys(names))})")
     steps = args.steps if args.steps is not None else (None if args.until or args.interactive else 1)
     before = {k: mission.blackboard.get(k) for k in SHOWN_KEYS}
     n = 0
