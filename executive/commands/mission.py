@@ -57,7 +57,7 @@ def build_mission(args) -> Mission:
         raise UsageError(str(e)) from None
 
 
-def progress_printer(mission: Mission, stream=sys.stdout):
+def progress_printer(mission: Mission, stream=None):
     """One terminal line per notable event: time, objects left, attempts, the current action."""
 
     def show(e: dict) -> None:
@@ -76,7 +76,7 @@ def progress_printer(mission: Mission, stream=sys.stdout):
             line = f"mission over: {e['reason']}; removed {e['removed']}"
         else:
             return
-        print(f"{head} {state} | {line}", file=stream, flush=True)
+        print(f"{head} {state} | {line}", file=stream or sys.stdout, flush=True)
 
     return show
 
