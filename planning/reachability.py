@@ -145,26 +145,16 @@ class ReachabilityMap:
         return inside, clip
 
     def query(self, T_world_tcp: np.ndarray) -> np.ndarray:
-        """(N,) bool: a pose is reachable when any of the grid cells around it (the 2 x 2 x 2 cells of
-        its position's neighbourhood, its nearest approach direction and yaw) is: the map errs on the
-        side of reachable, and exact IK decides (False outside the map)."""
+        """(N,) bool: a pose is reachable when its nearest cell in x, y, approach direction and yaw is
+        reachable at either of the two TCP heights around it (the height grid is coarse, and reach
+        changes fast with height near the table): the map errs toward reachable, exact IK decides
+        (False outside the map)."""
         T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
         inside, (ix, iy, iz, idir, iyaw) = self.cells(T)
-        g = self.grid
-        p = T[:, :3, 3]
-        fx = (p[:, 0] - g.xs[0]) / self._step
-        fy = (p[:, 1] - g.ys[0]) / self._step
-        x0 = np.clip(np.floor(fx).astype(int), 0, len(g.xs) - 1)
-        y0 = np.clip(np.floor(fy).astype(int), 0, len(g.ys) - 1)
-        z0 = np.clip(np.searchsorted(g.zs, p[:, 2]) - 1, 0, len(g.zs) - 1)
-        out = np.zeros(len(T), bool)
-        for dx in (0, 1):
-            for dy in (0, 1):
-                for dz in (0, 1):
-                    cx = np.clip(x0 + dx, 0, len(g.xs) - 1)
-                    cy = np.clip(y0 + dy, 0, len(g.ys) - 1)
-                    cz = np.clip(z0 + dz, 0, len(g.zs) - 1)
-                    out |= self.reachable_cells[cx, cy, cz, idir, iyaw]
+        zs = self.grid.zs
+        z0 = np.clip(np.searchsorted(zs, T[:, 2, 3]) - 1, 0, len(zs) - 1)
+        z1 = np.clip(z0 + 1, 0, len(zs) - 1)
+        out = self.reachable_cells[ix, iy, z0, idir, iyaw] | self.reachable_cells[ix, iy, z1, idir, iyaw]
         return inside & out
 
     def seed(self, T_world_tcp: np.ndarray) -> np.ndarray | None:

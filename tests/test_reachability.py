@@ -64,7 +64,11 @@ def test_map_agrees_with_exact_ik_on_table_poses(coarse_cfg, robot_model, maps):
         predicted = maps.reachable(arm, T)
         exact = np.array([ik.solve(x, home, time_budget_s=0.02).success for x in T])
         assert 0.1 < exact.mean() < 0.9  # the table has both kinds of places for each arm
-        assert np.mean(predicted == exact) >= 0.85
+        # The map errs toward reachable (exact IK decides after it): it misses few reachable poses
+        # and still rules out most of the unreachable ones.
+        assert np.mean(predicted[exact]) >= 0.95
+        assert np.mean(~predicted[~exact]) >= 0.5
+        assert np.mean(predicted == exact) >= 0.75
         # Reachable cells carry a joint solution that is a good IK seed.
         m = maps.maps[arm]
         i = int(np.flatnonzero(predicted & exact)[0])
