@@ -135,11 +135,18 @@ def test_held_object_moves_with_the_tool(cfg, planner, home, robot_model):
     """Lowering the tool: fine empty-handed, blocked by the table with a long box in the gripper."""
     arm = "right"
     T = T_from_xyz_rpy([0.40, -0.20, 0.11], [np.pi, 0, 0.0])
-    res = planner.plan(PlanRequest(arm, home, target=ToolTarget(T, Symmetry.NONE)))
-    assert res.success, res.reason
-    q_above = robot_model.compose({arm: res.q_goal}, home)
     down = np.array([0.0, 0.0, -0.07])
-    assert planner.plan(PlanRequest(arm, q_above, stroke=down)).success
+    # An IK solution above the spot from which the tool can go straight down (not every one can: an
+    # elbow near its limit loses the line); which one IK finds first depends on its seed library.
+    q_above = None
+    for seed in range(10):
+        res = planner.plan(PlanRequest(arm, home, target=ToolTarget(T, Symmetry.NONE), seed=seed))
+        assert res.success, res.reason
+        q = robot_model.compose({arm: res.q_goal}, home)
+        if planner.plan(PlanRequest(arm, q, stroke=down)).success:
+            q_above = q
+            break
+    assert q_above is not None, "no IK solution above the spot can lower the tool"
     hanging = np.eye(4)
     hanging[2, 3] = 0.05  # the box's centre 5 cm beyond the TCP, 10 cm tall: it reaches 1 cm below z = 0 at the bottom
     held = AttachedObject(arm, (0.02, 0.02, 0.05), hanging)
