@@ -134,12 +134,12 @@ def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg,
 def test_held_object_moves_with_the_tool(cfg, planner, home, robot_model):
     """Lowering the tool: fine empty-handed, blocked by the table with a long box in the gripper."""
     arm = "right"
-    T = T_from_xyz_rpy([0.40, -0.20, 0.11], [np.pi, 0, 0.0])
     down = np.array([0.0, 0.0, -0.07])
     # An IK solution above the spot from which the tool can go straight down (not every one can: an
     # elbow near its limit loses the line); which one IK finds first depends on its seed library.
     q_above = None
-    for seed in range(10):
+    for seed, yaw in enumerate((0.0, 0.4, -0.4, 0.8, -0.8, 1.2, -1.2, 1.57, 2.0, -2.0)):
+        T = T_from_xyz_rpy([0.40, -0.20, 0.11], [np.pi, 0, yaw])
         res = planner.plan(PlanRequest(arm, home, target=ToolTarget(T, Symmetry.NONE), seed=seed))
         assert res.success, res.reason
         q = robot_model.compose({arm: res.q_goal}, home)
