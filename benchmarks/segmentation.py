@@ -110,20 +110,34 @@ def overlap_prf(pred: np.ndarray, gt: np.ndarray) -> dict[str, float]:
     return {"P": float(P), "R": float(R), "F": float(F), "F75": float((f[rows, cols] >= 0.75).sum() / len(objs))}
 
 
-def instance_counts(pred: np.ndarray, gt: np.ndarray) -> dict[str, int]:
-    """Objects exactly one pure instance, split, missed; instances mixing objects (cloud points)."""
-    exact = split = missed = 0
+def instance_counts(pred: np.ndarray, gt: np.ndarray, share: float = 0.9) -> dict[str, int]:
+    """Objects exactly one pure instance, one instance up to ``share``, split, missed; instances mixing
+    objects (cloud points).
+
+    ``exact``: all the object's labelled points in one instance that holds no other object's point;
+    ``one``: its largest instance holds >= ``share`` of its labelled points and is >= ``share`` this
+    object, and at least half of its points are labelled (a few stray boundary points allowed).
+    """
+    exact = one = split = missed = 0
     objects = np.unique(gt[gt >= FIRST_OBJECT])
     for k in objects:
-        insts = np.unique(pred[(gt == k) & (pred >= 0)])
-        split += len(insts) > 1
-        missed += len(insts) == 0
-        exact += len(insts) == 1 and set(np.unique(gt[pred == insts[0]]).tolist()) <= {0, 1, int(k)}
+        own = gt == k
+        labels, counts = np.unique(pred[own & (pred >= 0)], return_counts=True)
+        split += len(labels) > 1
+        missed += len(labels) == 0
+        if len(labels) == 0:
+            continue
+        best = labels[np.argmax(counts)]
+        inst = pred == best
+        exact += len(labels) == 1 and set(np.unique(gt[inst]).tolist()) <= {0, 1, int(k)}
+        n_lab, n_best = counts.sum(), counts.max()
+        one += n_best >= share * n_lab and n_best >= share * inst.sum() and n_lab >= 0.5 * own.sum()
     mixed = 0
     for i in np.unique(pred[pred >= 0]):
         owners = np.unique(gt[pred == i])
         mixed += int((owners >= FIRST_OBJECT).sum() > 1)
-    return {"objects": int(len(objects)), "exact": int(exact), "split": int(split), "mixed": int(mixed), "missed": int(missed)}
+    return {"objects": int(len(objects)), "exact": int(exact), "one": int(one), "split": int(split), "mixed": int(mixed),
+            "missed": int(missed)}
 
 
 def run(cfg, methods, object_counts, n_scenes, base_seed, cache, repeats, verbose=True) -> dict:
@@ -145,7 +159,7 @@ def run(cfg, methods, object_counts, n_scenes, base_seed, cache, repeats, verbos
                 s |= {"objects_in_scene": n, "seed": seed, "instances": len(seg.instances), "time_ms": float(np.median(times))}
                 per[m]["scenes"].append(s)
                 per[m]["time_ms"] += times
-                line.append(f"{m}: F {s['F']:.3f} exact {s['exact']}/{s['objects']} inst {s['instances']} {np.median(times):.0f} ms")
+                line.append(f"{m}: F {s['F']:.3f} one {s['one']} exact {s['exact']}/{s['objects']} inst {s['instances']} {np.median(times):.0f} ms")
             if verbose:
                 print(" | ".join(line), flush=True)
     summary = {}
@@ -154,9 +168,10 @@ def run(cfg, methods, object_counts, n_scenes, base_seed, cache, repeats, verbos
         rows = {}
         for n in list(object_counts) + ["all"]:
             sel = [s for s in sc if n == "all" or s["objects_in_scene"] == n]
-            tot = {k: int(sum(s[k] for s in sel)) for k in ("objects", "exact", "split", "mixed", "missed")}
+            tot = {k: int(sum(s[k] for s in sel)) for k in ("objects", "exact", "one", "split", "mixed", "missed")}
             rows[str(n)] = {k: round(float(np.mean([s[k] for s in sel])), 4) for k in ("P", "R", "F", "F75")} | tot | {
                 "exact_share": round(tot["exact"] / max(tot["objects"], 1), 4),
+                "one_share": round(tot["one"] / max(tot["objects"], 1), 4),
                 "instances_per_scene": round(float(np.mean([s["instances"] for s in sel])), 2)}
         t = np.asarray(per[m]["time_ms"])
         summary[m] = {"by_objects": rows, "time_ms": {"median": round(float(np.median(t)), 1),
@@ -167,12 +182,13 @@ def run(cfg, methods, object_counts, n_scenes, base_seed, cache, repeats, verbos
 
 
 def markdown(result: dict) -> str:
-    lines = ["| method | objects | scenes | P | R | F | F>=0.75 | exact one instance | split | mixed instances | time median / p90 [ms] |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| method | objects | scenes | P | R | F | F>=0.75 | one instance (90 %) | exactly one instance | split | mixed instances | time median / p90 [ms] |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for m, s in result["methods"].items():
         for n, r in s["by_objects"].items():
             k = len(result["seeds"][int(n)]) if n != "all" else sum(len(v) for v in result["seeds"].values())
             lines.append(f"| {m} | {n} | {k} | {r['P']:.3f} | {r['R']:.3f} | {r['F']:.3f} | {r['F75']:.3f} | "
+                         f"{r['one']}/{r['objects']} ({100 * r['one_share']:.1f} %) | "
                          f"{r['exact']}/{r['objects']} ({100 * r['exact_share']:.1f} %) | {r['split']} | {r['mixed']} | "
                          f"{s['time_ms']['median']:.0f} / {s['time_ms']['p90']:.0f} |")
     return "\n".join(lines) + "\n"

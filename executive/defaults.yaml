@@ -145,7 +145,7 @@ sensor:
 proposals:
   normals: {k_neighbors: 16, max_radius: 0.015}
   segmentation:
-    method: euclidean              # euclidean | oracle (the simulator's masks: ablations only)
+    method: depth_edges            # depth_edges | euclidean | oracle (the simulator's masks: ablations only)
     table_distance: 0.004          # [m] closer than this to the fitted table plane = table
     table_fit_window: 0.01         # [m]
     cluster_tolerance: 0.009       # [m] ~1.5x the 16,384-point cloud's spacing over the table
@@ -155,6 +155,19 @@ proposals:
     image_cluster_tolerance: 0.005 # [m]
     side_merge_radius: 0.003       # [m] a cluster under another's rim (a steep side face seen edge-on) joins it
     concave_cut_deg: 180.0         # 180 = off; 20-30 cuts concave creases between touching objects (+3 of 96 objects, +100 ms)
+    depth_edges:                   # perception/depth_edges.py (benchmarks/results/segmentation.md)
+      low_height: 0.0015           # [m] hysteresis: pixels this high connected to ones above table_distance are object
+      smoothing_range: 0.002       # [m] 3x3 depth averaging within this (4 x the sensor's 0.5 mm noise)
+      lever_px: 3                  # [px] slopes on each side of a pixel pair over up to this many pixels
+      concave_deg: 40.0            # [deg] cut across concave creases sharper than this
+      jump: 0.002                  # [m] cut across depth steps the slopes do not explain by this
+      max_gap: 0.012               # [m] pixels farther apart (3-D) are never connected
+      merge_connected: 0.5         # adjacent segments merge when more than this share of their boundary is connected
+      fragment_px: 20              # [px] smaller segments join the nearest larger one
+      fragment_radius: 0.004       # [m]
+      fragment_neighbours: 8
+      contain_min_px: 150          # [px] a segment this large absorbs lower ones inside its footprint (basket floors)
+      contain_share: 0.8
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12

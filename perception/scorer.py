@@ -36,12 +36,15 @@ from perception.grasp_proposals import GraspProposals, propose_grasps
 from perception.normals import estimate_normals
 from perception.observation import Observation
 from perception.push_proposals import PushProposal, propose_pushes, push_tool
+from perception.depth_edges import depth_edge_segmentation
 from perception.segmentation import TABLE, Instance, Segmentation, euclidean_segmentation, oracle_segmentation
 from perception.suction_proposals import SuctionProposals, propose_suctions
 from perception.tool_geometry import gripper_geometry, suction_geometry
 from robot.transforms import T_to_pose, pose_to_T
 
 Reachable = Callable[[str, np.ndarray], np.ndarray]
+#: The instance segmentations a scorer can use (``proposals.segmentation.method``).
+SEGMENTATION_METHODS = ("depth_edges", "euclidean", "oracle")
 
 
 @dataclass(frozen=True)
@@ -174,7 +177,9 @@ class AnalyticScorer(Scorer):
 
     Args:
         cfg: the whole config (tools per arm, cup radius, table and the ``proposals`` section).
-        segmentation: ``euclidean`` | ``oracle``; default ``cfg.proposals.segmentation.method``.
+        segmentation: ``depth_edges`` | ``euclidean`` | ``oracle``; default ``cfg.proposals.segmentation.method``.
+            ``depth_edges`` needs the organized XYZ image, the camera and each point's pixel; an
+            observation without them (a bare cloud) is segmented by ``euclidean``.
         suction_method: ``seal`` | ``normal_std``; default ``cfg.proposals.suction.method``.
     """
 
@@ -185,8 +190,8 @@ class AnalyticScorer(Scorer):
         self.pcfg = cfg.proposals
         self.segmentation_method = segmentation or self.pcfg.segmentation.method
         self.suction_method = suction_method or self.pcfg.suction.method
-        if self.segmentation_method not in ("euclidean", "oracle"):
-            raise ValueError(f"segmentation {self.segmentation_method!r} is not valid (valid: euclidean, oracle)")
+        if self.segmentation_method not in SEGMENTATION_METHODS:
+            raise ValueError(f"segmentation {self.segmentation_method!r} is not valid (valid: {', '.join(SEGMENTATION_METHODS)})")
         if self.suction_method not in ("seal", "normal_std"):
             raise ValueError(f"suction method {self.suction_method!r} is not valid (valid: seal, normal_std)")
         self.tools = {"left": cfg.robot.tools.left, "right": cfg.robot.tools.right}
@@ -199,6 +204,8 @@ class AnalyticScorer(Scorer):
             if obs.point_seg is None:
                 raise ValueError("the oracle segmentation needs the simulator's ids per point (point_seg); this observation has none")
             return oracle_segmentation(obs.points, obs.point_seg, s.table_distance, s.table_fit_window)
+        if self.segmentation_method == "depth_edges" and obs.xyz_image is not None and obs.has_camera and obs.cloud_pixel is not None:
+            return depth_edge_segmentation(obs.points, obs.xyz_image, obs.T_world_camera, obs.K, obs.cloud_pixel, s)
         return euclidean_segmentation(obs.points, s.table_distance, s.table_fit_window, s.cluster_tolerance, s.min_cluster_points,
                                       obs.xyz_image if s.use_image else None, s.image_voxel, s.image_cluster_tolerance,
                                       s.side_merge_radius, s.concave_cut_deg, obs.viewpoint)

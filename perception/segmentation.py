@@ -1,5 +1,8 @@
 """Instance segmentation of the scene cloud without learning, and the simulator's masks for ablations.
 
+The default method, ``depth_edges`` (perception/depth_edges.py), cuts the organized depth image at
+depth jumps and concave creases; this module holds the data types, the Euclidean baseline and the oracle.
+
 Baseline (``euclidean``): fit the table plane (world z = 0 by contract, refined by least squares),
 drop the points on it, and group the rest into instances as the connected components of the graph
 that joins points closer than ``cluster_tolerance`` (PCL's Euclidean cluster extraction, on a scipy
@@ -46,7 +49,9 @@ class Segmentation:
 
     When the clusters were found on an organized XYZ image, ``dense_points`` (M, 3) are its object
     voxels and ``dense_labels`` (M,) their instance ids (NOISE for clusters without cloud points):
-    a finer picture of the objects than the cloud for contact and collision tests.
+    a finer picture of the objects than the cloud for contact and collision tests. ``pixel_labels``
+    (H, W) is the label of every image pixel (instance id, TABLE off the objects, NOISE) when the
+    method labels pixels (``depth_edges``).
     """
 
     instances: tuple[Instance, ...]
@@ -56,6 +61,7 @@ class Segmentation:
     method: str
     dense_points: np.ndarray | None = None
     dense_labels: np.ndarray | None = None
+    pixel_labels: np.ndarray | None = None
 
     def instance(self, instance_id: int) -> Instance:
         for inst in self.instances:

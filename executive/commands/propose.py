@@ -102,7 +102,7 @@ def register(sub) -> None:
     src = p.add_argument_group("input (one of)")
     src.add_argument("--scene", type=Path, default=None, help="scene file (YAML): built, settled and captured")
     src.add_argument("--cloud", type=Path, default=None, help="cloud.npz (key 'points', world frame)")
-    p.add_argument("--segmentation", choices=["euclidean", "oracle"], default=None,
+    p.add_argument("--segmentation", choices=["depth_edges", "euclidean", "oracle"], default=None,
                    help="instance segmentation (default: config); oracle = simulator masks, for ablations")
     p.add_argument("--suction", choices=["seal", "normal_std"], default=None, help="suction score (default: config)")
     p.add_argument("--reach", choices=["ik", "none"], default="ik", help="reach test for pushes (none: no pushes)")
