@@ -193,10 +193,12 @@ def _components(nodes: np.ndarray, edges_a: np.ndarray, edges_b: np.ndarray, n_n
 
 def _compact(labels: np.ndarray) -> np.ndarray:
     """Labels renumbered 0..k-1 (negative ones stay -1)."""
-    out = np.full(labels.shape, -1, dtype=np.int64)
     ok = labels >= 0
-    out[ok] = np.unique(labels[ok], return_inverse=True)[1].ravel()
-    return out
+    if not ok.any():
+        return np.full(labels.shape, -1, dtype=np.int64)
+    present = np.bincount(labels[ok]) > 0
+    new_id = np.cumsum(present) - 1
+    return np.where(ok, new_id[np.maximum(labels, 0)], -1)
 
 
 def _boundary_pairs(labels: np.ndarray, tests: dict[int, dict]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -238,6 +240,11 @@ def _absorb_fragments(labels: np.ndarray, xyz: np.ndarray, min_px: int, radius: 
     frag = (labels >= 0) & ~big
     if not frag.any() or not big.any():
         return labels
+    # Only large-segment pixels near a fragment in the image can be near it in 3-D (8 px > radius here).
+    reach = int(np.ceil(radius / 0.0012)) | 1
+    big &= ndimage.binary_dilation(frag, np.ones((3, 3), dtype=bool), iterations=reach)
+    if not big.any():
+        return labels
     big_lab = labels[big]
     dist, idx = cKDTree(xyz[big]).query(xyz[frag], k=k, distance_upper_bound=radius)
     dist, idx = dist.reshape(len(dist), -1), idx.reshape(len(idx), -1)
@@ -256,59 +263,93 @@ def _absorb_fragments(labels: np.ndarray, xyz: np.ndarray, min_px: int, radius: 
     return np.where(labels >= 0, parent[np.maximum(labels, 0)], -1)
 
 
+def _outline(labels: np.ndarray) -> np.ndarray:
+    """Labelled pixels (H, W) bool with a 4-neighbour of another label (or none)."""
+    out = np.zeros(labels.shape, dtype=bool)
+    for dr, dc in ((0, 1), (1, 0), (0, -1), (-1, 0)):
+        out |= _shift(labels, dr, dc, -1) != labels
+    return out & (labels >= 0)
+
+
+def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(start, start + count)`` for each (start, count)."""
+    counts = np.asarray(counts, dtype=np.int64)
+    if counts.sum() == 0:
+        return np.zeros(0, dtype=np.int64)
+    return np.repeat(np.asarray(starts) - np.r_[0, np.cumsum(counts)[:-1]], counts) + np.arange(counts.sum())
+
+
 def _absorb_seen_through(labels: np.ndarray, xyz: np.ndarray, height: np.ndarray, tests: dict[int, dict],
                          min_px: int, share: float, rounds: int = 3) -> np.ndarray:
-    """A segment lower (median height) than an adjacent larger one of >= ``min_px`` pixels, with
-    ``share`` of its pixels inside that one's x, y convex hull, joins it."""
+    """A segment lower (mean height) than an adjacent larger one of >= ``min_px`` pixels, with
+    ``share`` of its pixels inside that one's x, y convex hull, joins it; repeated ``rounds`` times
+    on the merged groups (the hull of a group is the hull of its members' outlines)."""
+    labels = _compact(labels)
+    n = int(labels.max()) + 1
+    if n <= 1:
+        return labels
+    m = labels >= 0
+    lab = labels[m]
+    size = np.bincount(lab, minlength=n)
+    h_sum = np.bincount(lab, weights=height[m], minlength=n)
+    a, b, _ = _boundary_pairs(labels, tests)
+    if len(a) == 0:
+        return labels
+    key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
+    a, b = key // n, key % n
+    p_xy = xyz[m][:, :2][np.argsort(lab, kind="stable")]  # all pixels, grouped by segment
+    p_start = np.r_[0, np.cumsum(size)[:-1]]
+    edge = _outline(labels)
+    e_lab = labels[edge]
+    e_xy = xyz[edge][:, :2][np.argsort(e_lab, kind="stable")]  # outline pixels, grouped by segment
+    e_size = np.bincount(e_lab, minlength=n)
+    e_start = np.r_[0, np.cumsum(e_size)[:-1]]
+    root = np.arange(n)
     for _ in range(rounds):
-        labels = _compact(labels)
-        n = int(labels.max()) + 1
-        if n <= 1:
+        g_size = np.bincount(root, weights=size, minlength=n)
+        g_h = np.bincount(root, weights=h_sum, minlength=n) / np.maximum(g_size, 1)
+        ga, gb = root[a], root[b]
+        keep = ga != gb
+        if not keep.any():
             break
-        m = labels >= 0
-        lab = labels[m]
-        order = np.lexsort((height[m], lab))  # by segment, then height
-        size = np.bincount(lab, minlength=n)
-        start = np.r_[0, np.cumsum(size)[:-1]]
-        h_sorted = height[m][order]
-        median = h_sorted[start + size // 2]
-        a, b, _ = _boundary_pairs(labels, tests)
-        if len(a) == 0:
-            break
-        key = np.unique(np.minimum(a, b) * n + np.maximum(a, b))
-        a, b = key // n, key % n
-        big_first = size[a] >= size[b]
-        big, small = np.where(big_first, a, b), np.where(big_first, b, a)
-        cand = (median[small] < median[big]) & (size[big] >= min_px)
+        gkey = np.unique(np.minimum(ga[keep], gb[keep]) * n + np.maximum(ga[keep], gb[keep]))
+        ga, gb = gkey // n, gkey % n
+        big_first = g_size[ga] >= g_size[gb]
+        big, small = np.where(big_first, ga, gb), np.where(big_first, gb, ga)
+        cand = (g_h[small] < g_h[big]) & (g_size[big] >= min_px)
         if not cand.any():
             break
-        xy = xyz[m][:, :2][np.argsort(lab, kind="stable")]  # pixels grouped by segment
+        big, small = big[cand], small[cand]
+        members = np.argsort(root, kind="stable")  # segments grouped by their group
+        m_count = np.bincount(root, minlength=n)
+        m_start = np.r_[0, np.cumsum(m_count)[:-1]]
+        best = np.zeros(n)
         parent = np.arange(n)
-        hulls: dict[int, np.ndarray | None] = {}
-        for A, B in zip(big[cand], small[cand]):
-            if parent[B] != B:
+        for A in np.unique(big):
+            segs = members[m_start[A]:m_start[A] + m_count[A]]
+            pts = e_xy[_ranges(e_start[segs], e_size[segs])]
+            try:
+                eq = ConvexHull(pts).equations
+            except (QhullError, ValueError):  # pixels on a line: no footprint
                 continue
-            if A not in hulls:
-                try:
-                    hulls[A] = ConvexHull(xy[start[A]:start[A] + size[A]]).equations
-                except (QhullError, ValueError):
-                    hulls[A] = None
-            eq = hulls[A]
-            if eq is None:
-                continue
-            pts = xy[start[B]:start[B] + size[B]]
-            inside = np.all(pts @ eq[:, :2].T + eq[:, 2] <= 0.0, axis=1)
-            if inside.mean() >= share:
-                parent[B] = A
+            groups = small[big == A]
+            segs_b = [members[m_start[B]:m_start[B] + m_count[B]] for B in groups]
+            owner = np.concatenate([np.full(size[sb].sum(), k) for k, sb in enumerate(segs_b)])
+            idx = _ranges(np.concatenate([p_start[sb] for sb in segs_b]), np.concatenate([size[sb] for sb in segs_b]))
+            inside = np.all(p_xy[idx] @ eq[:, :2].T + eq[:, 2] <= 0.0, axis=1)
+            frac = np.bincount(owner, weights=inside, minlength=len(groups)) / g_size[groups]
+            better = (frac >= share) & (frac > best[groups])
+            best[groups[better]] = frac[better]
+            parent[groups[better]] = A
         if np.array_equal(parent, np.arange(n)):
             break
-        for _ in range(n):
+        for _ in range(n):  # a group absorbed by one that is absorbed in turn: follow to the end
             nxt = parent[parent]
             if np.array_equal(nxt, parent):
                 break
             parent = nxt
-        labels = np.where(m, parent[np.maximum(labels, 0)], -1)
-    return labels
+        root = parent[root]
+    return np.where(m, root[np.maximum(labels, 0)], -1)
 
 
 def segment_image(xyz: np.ndarray, obj: np.ndarray, height: np.ndarray, T_world_camera: np.ndarray, K: np.ndarray,
@@ -374,15 +415,23 @@ def depth_edge_segmentation(points: np.ndarray, xyz_image: np.ndarray, T_world_c
     labels = np.full(len(pts), TABLE, dtype=np.int64)
     margin = 2.0 * cfg.image_voxel
     lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
-    obj_full, height_full = object_mask(xyz_full, lo.astype(np.float32), hi.astype(np.float32), n.astype(np.float32),
-                                        np.float32(c), cfg.table_distance, e.low_height)
-    pixel_labels = np.full(obj_full.shape, TABLE, dtype=np.int64)
-    if not obj_full.any():
+    pixel_labels = np.full(xyz_full.shape[:2], TABLE, dtype=np.int64)
+    if len(pts) == 0:
         return Segmentation((), labels, n, c, "depth_edges", pixel_labels=pixel_labels)
-    rows, cols = np.nonzero(obj_full)
+    # The cloud was drawn from the table volume: only its pixels' box can hold object pixels.
+    H, W = xyz_full.shape[:2]
+    b0, b1 = max(int(pix[:, 0].min()) - 2, 0), min(int(pix[:, 0].max()) + 3, H)
+    b2, b3 = max(int(pix[:, 1].min()) - 2, 0), min(int(pix[:, 1].max()) + 3, W)
+    obj_box, height_box = object_mask(xyz_full[b0:b1, b2:b3], lo.astype(np.float32), hi.astype(np.float32),
+                                      n.astype(np.float32), np.float32(c), cfg.table_distance, e.low_height)
+    if not obj_box.any():
+        return Segmentation((), labels, n, c, "depth_edges", pixel_labels=pixel_labels)
+    rows, cols = np.nonzero(obj_box)
     r0, r1, c0, c1 = rows.min(), rows.max() + 1, cols.min(), cols.max() + 1
+    obj, height = obj_box[r0:r1, c0:c1], height_box[r0:r1, c0:c1]
+    r0, r1, c0, c1 = r0 + b0, r1 + b0, c0 + b2, c1 + b2
     crop = (slice(r0, r1), slice(c0, c1))
-    obj, xyz, height = obj_full[crop], xyz_full[crop], height_full[crop]
+    xyz = xyz_full[crop]
     seg, _ = segment_image(xyz, obj, height, T_world_camera, K, e)
     # Cloud points take their pixel's segment; instances need min_cluster_points of them.
     inside = (pix[:, 0] >= r0) & (pix[:, 0] < r1) & (pix[:, 1] >= c0) & (pix[:, 1] < c1)
