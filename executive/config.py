@@ -734,29 +734,31 @@ class DepthEdgesConfig:
 
     low_height: float  # [m] pixels this high over the table, connected to ones above table_distance, are object
     smoothing_range: float  # [m] 3 x 3 neighbours within this depth of a pixel are averaged with it
-    lever_px: int  # [px] pixels on each side of a pair that give the surface slopes there
+    lever_length: float  # [m] image length on each side of a pixel pair over which the surface slopes are taken
     concave_deg: float  # [deg] a pair across a concave crease sharper than this is cut
     jump: float  # [m] a pair across a depth step larger than the slopes explain by this is cut
     max_gap: float  # [m] neighbouring pixels farther apart than this in 3-D are never connected
+    seed_margin: float  # [-] pixels of a pair whose test statistic reaches this share of a cut threshold are not seeds
     merge_connected: float  # [-] adjacent segments whose shared boundary is more than this share connected merge
-    fragment_px: int  # [px] smaller segments join the segment of their nearest pixels
+    fragment_area: float  # [m^2] smaller segments (image area) join the segment of their nearest pixels
     fragment_radius: float  # [m] how near (3-D) those pixels must be
     fragment_neighbours: int  # [-] nearest pixels that vote
-    contain_min_px: int  # [px] a segment at least this large absorbs lower ones inside its footprint
+    contain_min_area: float  # [m^2] a segment at least this large (image area) absorbs lower ones inside its footprint
     contain_share: float  # [-] the share of a lower segment's pixels inside the footprint for that
 
     def __post_init__(self):
         _check(0.0 <= self.low_height <= 0.02, "low_height", f"must be in [0, 0.02] m, got {self.low_height}")
         _check(0.0 <= self.smoothing_range <= 0.02, "smoothing_range", f"must be in [0, 0.02] m, got {self.smoothing_range}")
-        _check(1 <= self.lever_px <= 8, "lever_px", f"must be in [1, 8] px, got {self.lever_px}")
+        _check(0.0005 <= self.lever_length <= 0.02, "lever_length", f"must be in [0.0005, 0.02] m, got {self.lever_length}")
         _check(1.0 <= self.concave_deg <= 89.0, "concave_deg", f"must be in [1, 89] deg, got {self.concave_deg}")
         _check(0.0002 <= self.jump <= 0.05, "jump", f"must be in [0.0002, 0.05] m, got {self.jump}")
         _check(0.002 <= self.max_gap <= 0.1, "max_gap", f"must be in [0.002, 0.1] m, got {self.max_gap}")
+        _check(0.0 < self.seed_margin <= 1.0, "seed_margin", f"must be in (0, 1], got {self.seed_margin}")
         _check(0.0 <= self.merge_connected < 1.0, "merge_connected", f"must be in [0, 1), got {self.merge_connected}")
-        _check(0 <= self.fragment_px <= 10000, "fragment_px", f"must be in [0, 10000] px, got {self.fragment_px}")
+        _check(0.0 <= self.fragment_area <= 0.01, "fragment_area", f"must be in [0, 0.01] m^2, got {self.fragment_area}")
         _check(0.0005 <= self.fragment_radius <= 0.05, "fragment_radius", f"must be in [0.0005, 0.05] m, got {self.fragment_radius}")
         _check(1 <= self.fragment_neighbours <= 64, "fragment_neighbours", f"must be in [1, 64], got {self.fragment_neighbours}")
-        _check(1 <= self.contain_min_px <= 1_000_000, "contain_min_px", f"must be in [1, 1000000] px, got {self.contain_min_px}")
+        _check(0.0 < self.contain_min_area <= 0.1, "contain_min_area", f"must be in (0, 0.1] m^2, got {self.contain_min_area}")
         _check(0.0 < self.contain_share <= 1.0, "contain_share", f"must be in (0, 1], got {self.contain_share}")
 
 

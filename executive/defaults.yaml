@@ -158,15 +158,16 @@ proposals:
     depth_edges:                   # perception/depth_edges.py (benchmarks/results/segmentation.md)
       low_height: 0.0015           # [m] hysteresis: pixels this high connected to ones above table_distance are object
       smoothing_range: 0.002       # [m] 3x3 depth averaging within this (4 x the sensor's 0.5 mm noise)
-      lever_px: 3                  # [px] slopes on each side of a pixel pair over up to this many pixels
-      concave_deg: 40.0            # [deg] cut across concave creases sharper than this
+      lever_length: 0.004          # [m] slopes on each side of a pixel pair over up to this (3 pixels of 1.4 mm)
+      concave_deg: 35.0            # [deg] cut across concave creases sharper than this
       jump: 0.002                  # [m] cut across depth steps the slopes do not explain by this
       max_gap: 0.012               # [m] pixels farther apart (3-D) are never connected
+      seed_margin: 0.5             # seeds leave out pixels of pairs past half a cut threshold (weak leaks do not join seeds)
       merge_connected: 0.5         # adjacent segments merge when more than this share of their boundary is connected
-      fragment_px: 20              # [px] smaller segments join the nearest larger one
+      fragment_area: 4.0e-5        # [m^2] smaller segments (~20 pixels) join the nearest larger one
       fragment_radius: 0.004       # [m]
       fragment_neighbours: 8
-      contain_min_px: 150          # [px] a segment this large absorbs lower ones inside its footprint (basket floors)
+      contain_min_area: 3.0e-4     # [m^2] a segment this large (~150 pixels) absorbs lower ones inside its footprint (basket floors)
       contain_share: 0.8
   grasp:
     samples: 400                   # contact points sampled on the objects

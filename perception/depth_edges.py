@@ -13,8 +13,8 @@ which joins every two objects that touch):
    pixel coordinates, so convexity seen from the camera is the sign of its second difference
    (LCCP's convexity criterion, Stein et al. 2014, on the image grid). ``q`` is first averaged over
    each pixel's 3 x 3 neighbours within ``smoothing_range`` in depth. Slopes ``s_L`` behind the
-   pair and ``s_R`` beyond it are taken over up to ``lever_px`` pixels on each side (object pixels
-   less than ``max_gap`` apart), and ``s_X`` across the pair:
+   pair and ``s_R`` beyond it are taken over up to ``lever_length`` on each side (in pixels of the
+   objects' median depth; object pixels less than ``max_gap`` apart), and ``s_X`` across the pair:
 
    - *concave crease* where the surface turns toward the camera, ``s_R - s_L > tan(concave_deg) /
      (f depth)``: two touching objects meet in such a valley (a box's side face and the top of the
@@ -24,22 +24,25 @@ which joins every two objects that touch):
      apart than ``max_gap`` in 3-D: occlusion boundaries between objects of different heights.
 
    A pair that passes neither test is *connected*.
-3. *Segments*: pixels that no cut pair touches are grouped into seeds (connected components);
-   the pixels along the cuts join the seed they are connected to (through their lowest-weight
-   connected pair); pixels reached by none form components of their own. Two adjacent segments
+3. *Segments*: pixels of no pair whose test statistic reaches ``seed_margin`` of its threshold are
+   grouped into seeds (connected components); the other pixels join the seed they are connected
+   to (through their lowest-weight uncut pair); pixels reached by none form components of their own. Two adjacent segments
    whose shared boundary is more than ``merge_connected`` connected pairs merge (a gap in a cut
    line does not merge two objects, a stray cut inside one does not split it).
-4. *Fragments*: segments of fewer than ``fragment_px`` pixels (steep side faces seen nearly edge-on,
+4. *Fragments*: segments smaller than ``fragment_area`` (steep side faces seen nearly edge-on,
    pixels left between cuts) join the segment most of their ``fragment_neighbours`` nearest pixels
    of larger segments within ``fragment_radius`` (3-D) belong to.
-5. *Seen-through parts*: a segment lying lower than an adjacent segment of at least
-   ``contain_min_px`` pixels, with ``contain_share`` of its pixels inside that segment's footprint
+5. *Seen-through parts*: a segment lying lower (mean height) than an adjacent segment of at least
+   ``contain_min_area``, with ``contain_share`` of its pixels inside that segment's footprint
    (the convex hull of its x, y), joins it: the floor and far walls of a mesh basket seen through
    its open top, the floor of a perforated box seen through its lid.
 6. Each cloud point takes its pixel's label (``cloud_pixel``); instances with fewer than
    ``min_cluster_points`` cloud points are :data:`~perception.segmentation.NOISE`; ids 0, 1, ... by
    decreasing size. The labelled object pixels, voxelized to ``image_voxel``, are the
    segmentation's ``dense_points`` / ``dense_labels``; ``pixel_labels`` is the label image.
+
+Areas are image areas: pixels times the squared pixel footprint at the objects' median depth
+(1.4 mm at the shipped sensor's 1032 x 772 pixels and 1.3 m), so the settings hold at any resolution.
 
 Known limits: two touching objects of exactly equal height whose tops meet flush show no jump and
 no crease (only the sensor's dropouts along a gap between them can part them); an object seen in
@@ -107,17 +110,17 @@ def _smooth(q: np.ndarray, obj: np.ndarray, tau: float) -> np.ndarray:
 
 
 def pair_tests(q: np.ndarray, obj: np.ndarray, step: np.ndarray, depth: np.ndarray, focal_px: float, axis: int,
-               cfg) -> dict[str, np.ndarray]:
+               cfg, lever_px: int) -> dict[str, np.ndarray]:
     """The concave-crease and depth-jump tests of every pair (p, p + 1 along ``axis``) of object pixels.
 
     ``q`` (H, W) smoothed inverse depth [1/m], ``step`` the 3-D distance [m] from each pixel to the
     next along ``axis`` (inf where undefined), ``depth`` [m], ``focal_px`` the focal length along
-    ``axis`` [px]; ``cfg`` the ``depth_edges`` settings. Returns (H, W) arrays indexed by the
+    ``axis`` [px]; ``cfg`` the ``depth_edges`` settings, ``lever_px`` the slopes' reach [px]. Returns (H, W) arrays indexed by the
     pair's first pixel: ``pair`` (both object pixels), ``concave``, ``jump``, ``cut`` and the
     pair weight ``w`` (the larger test statistic over its threshold; cut where >= 1; inf across gaps).
     """
     dr, dc = (0, 1) if axis == 1 else (1, 0)
-    K = cfg.lever_px
+    K = lever_px
     pair = obj & _shift(obj, dr, dc, False)
     qj = _shift(q, dr, dc, np.float32(0.0))
     s_x = qj - q
@@ -229,9 +232,10 @@ def _merge_connected(labels: np.ndarray, tests: dict[int, dict], share: float) -
     return np.where(labels >= 0, root[np.maximum(labels, 0)], -1)
 
 
-def _absorb_fragments(labels: np.ndarray, xyz: np.ndarray, min_px: int, radius: float, k: int) -> np.ndarray:
+def _absorb_fragments(labels: np.ndarray, xyz: np.ndarray, min_px: int, radius: float, k: int, pixel: float) -> np.ndarray:
     """Segments under ``min_px`` pixels join the segment most of their pixels' ``k`` nearest pixels
-    (3-D, within ``radius`` [m]) of larger segments belong to; those with none stay."""
+    (3-D, within ``radius`` [m]) of larger segments belong to; those with none stay. ``pixel``: the
+    pixel footprint [m]."""
     n = int(labels.max()) + 1
     if n <= 1:
         return labels
@@ -240,8 +244,8 @@ def _absorb_fragments(labels: np.ndarray, xyz: np.ndarray, min_px: int, radius: 
     frag = (labels >= 0) & ~big
     if not frag.any() or not big.any():
         return labels
-    # Only large-segment pixels near a fragment in the image can be near it in 3-D (8 px > radius here).
-    reach = int(np.ceil(radius / 0.0012)) | 1
+    # Only large-segment pixels near a fragment in the image can be near it in 3-D.
+    reach = int(np.ceil(radius / (0.8 * pixel)))
     big &= ndimage.binary_dilation(frag, np.ones((3, 3), dtype=bool), iterations=reach)
     if not big.any():
         return labels
@@ -281,9 +285,9 @@ def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
 
 def _absorb_seen_through(labels: np.ndarray, xyz: np.ndarray, height: np.ndarray, tests: dict[int, dict],
                          min_px: int, share: float, rounds: int = 3) -> np.ndarray:
-    """A segment lower (mean height) than an adjacent larger one of >= ``min_px`` pixels, with
-    ``share`` of its pixels inside that one's x, y convex hull, joins it; repeated ``rounds`` times
-    on the merged groups (the hull of a group is the hull of its members' outlines)."""
+    """A segment lower (mean height) than an adjacent one of >= ``min_px`` pixels, with ``share`` of
+    its pixels inside that one's x, y convex hull, joins it; repeated ``rounds`` times on the merged
+    groups (the hull of a group is the hull of its members' outlines)."""
     labels = _compact(labels)
     n = int(labels.max()) + 1
     if n <= 1:
@@ -314,8 +318,8 @@ def _absorb_seen_through(labels: np.ndarray, xyz: np.ndarray, height: np.ndarray
             break
         gkey = np.unique(np.minimum(ga[keep], gb[keep]) * n + np.maximum(ga[keep], gb[keep]))
         ga, gb = gkey // n, gkey % n
-        big_first = g_size[ga] >= g_size[gb]
-        big, small = np.where(big_first, ga, gb), np.where(big_first, gb, ga)
+        high_first = g_h[ga] >= g_h[gb]  # the higher one may hold the lower one
+        big, small = np.where(high_first, ga, gb), np.where(high_first, gb, ga)
         cand = (g_h[small] < g_h[big]) & (g_size[big] >= min_px)
         if not cand.any():
             break
@@ -361,6 +365,8 @@ def segment_image(xyz: np.ndarray, obj: np.ndarray, height: np.ndarray, T_world_
     depth = np.where(obj, depth, np.float32(1.0))
     q = np.where(obj, 1.0 / depth, 0.0).astype(np.float32)
     d_med = float(np.median(depth[obj])) if obj.any() else 1.0
+    pixel = d_med / float(0.5 * (K[0, 0] + K[1, 1]))  # [m] footprint of a pixel at the objects' depth
+    lever_px = max(1, int(round(cfg.lever_length / pixel)))
     q = _smooth(q, obj, np.float32(cfg.smoothing_range / d_med**2))
     tests = {}
     for axis in _AXES:
@@ -368,11 +374,12 @@ def segment_image(xyz: np.ndarray, obj: np.ndarray, height: np.ndarray, T_world_
         with np.errstate(invalid="ignore"):
             step = np.linalg.norm(_shift(xyz, dr, dc, np.float32(np.nan)) - xyz, axis=-1)
         step = np.where(obj & _shift(obj, dr, dc, False), step, np.inf).astype(np.float32)
-        tests[axis] = pair_tests(q, obj, step, depth, float(K[0, 0] if axis == 1 else K[1, 1]), axis, cfg)
+        tests[axis] = pair_tests(q, obj, step, depth, float(K[0, 0] if axis == 1 else K[1, 1]), axis, cfg, lever_px)
     boundary = np.zeros_like(obj)
     for axis, t in tests.items():
         dr, dc = (0, 1) if axis == 1 else (1, 0)
-        boundary |= t["cut"] | _shift(t["cut"], -dr, -dc, False)
+        weak = t["pair"] & (t["w"] >= cfg.seed_margin)
+        boundary |= weak | _shift(weak, -dr, -dc, False)
     seeds, _ = ndimage.label(obj & ~boundary)
     labels = _grow(seeds, obj, tests)
     left = obj & (labels == 0)
@@ -392,8 +399,9 @@ def segment_image(xyz: np.ndarray, obj: np.ndarray, height: np.ndarray, T_world_
         labels.ravel()[idx] = labels.max() + 1 + comp
     labels = np.where(obj, labels - 1, -1)  # seeds start at 1
     labels = _compact(_merge_connected(labels, tests, cfg.merge_connected))
-    labels = _compact(_absorb_fragments(labels, xyz, cfg.fragment_px, cfg.fragment_radius, cfg.fragment_neighbours))
-    labels = _absorb_seen_through(labels, xyz, height, tests, cfg.contain_min_px, cfg.contain_share)
+    labels = _compact(_absorb_fragments(labels, xyz, int(round(cfg.fragment_area / pixel**2)), cfg.fragment_radius,
+                                        cfg.fragment_neighbours, pixel))
+    labels = _absorb_seen_through(labels, xyz, height, tests, int(round(cfg.contain_min_area / pixel**2)), cfg.contain_share)
     return _compact(labels), tests
 
 
