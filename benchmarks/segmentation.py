@@ -22,7 +22,7 @@ is scored on the cloud points against the simulator's ids (``Capture.seg`` at ``
                                       [--cache DIR] [--repeats 3]
 
 ``--cache DIR`` keeps the captures (``scene_<n>_<seed>.npz``) to rerun the methods without the
-simulator. Writes ``benchmarks/results/segmentation.json`` (+ ``.md``, a table).
+simulator. Writes ``benchmarks/results/segmentation[_<tag>].json`` (+ ``.md``, a table).
 """
 
 from __future__ import annotations
@@ -203,6 +203,7 @@ def main(argv=None) -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--cache", type=Path, default=None, help="directory keeping the captures")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results")
+    ap.add_argument("--tag", default="", help="suffix of the result files (segmentation_<tag>.json)")
     args = ap.parse_args(argv)
     cfg = load_config()
     load_start = os.getloadavg()
@@ -219,14 +220,15 @@ def main(argv=None) -> int:
                     "note": "shared 2-core development machine with other developers' jobs running: times are inflated"},
     }
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "segmentation.json").write_text(json.dumps(result, indent=1))
+    stem = "segmentation" + (f"_{args.tag}" if args.tag else "")
+    (args.out / f"{stem}.json").write_text(json.dumps(result, indent=1))
     table = markdown(result)
-    (args.out / "segmentation.md").write_text(
+    (args.out / f"{stem}.md").write_text(
         "# Instance segmentation benchmark\n\n" + f"`{result['command']}`\n\n" + table
         + f"\nLoad average (1, 5, 15 min) before {result['machine']['load_avg_1m_5m_15m_before']}, after "
           f"{result['machine']['load_avg_1m_5m_15m_after']} on {result['machine']['cpus']} shared cores.\n")
     print(table)
-    print(f"wrote {args.out / 'segmentation.json'}")
+    print(f"wrote {args.out / (stem + '.json')}")
     return 0
 
 

@@ -115,8 +115,8 @@ def pair_tests(q: np.ndarray, obj: np.ndarray, step: np.ndarray, depth: np.ndarr
 
     ``q`` (H, W) smoothed inverse depth [1/m], ``step`` the 3-D distance [m] from each pixel to the
     next along ``axis`` (inf where undefined), ``depth`` [m], ``focal_px`` the focal length along
-    ``axis`` [px]; ``cfg`` the ``depth_edges`` settings, ``lever_px`` the slopes' reach [px]. Returns (H, W) arrays indexed by the
-    pair's first pixel: ``pair`` (both object pixels), ``concave``, ``jump``, ``cut`` and the
+    ``axis`` [px]; ``cfg`` the ``depth_edges`` settings, ``lever_px`` the slopes' reach [px].
+    Returns (H, W) arrays indexed by the pair's first pixel: ``pair`` (both object pixels), ``concave``, ``jump``, ``cut`` and the
     pair weight ``w`` (the larger test statistic over its threshold; cut where >= 1; inf across gaps).
     """
     dr, dc = (0, 1) if axis == 1 else (1, 0)

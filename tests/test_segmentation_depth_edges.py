@@ -167,6 +167,13 @@ def test_object_mask_hysteresis_keeps_low_pixels_attached_to_high_ones():
     assert np.allclose(height, h)
 
 
+def test_a_bare_table_has_no_instances(cfg):
+    # A 2 mm sheet is below the table threshold: nothing rises above the plane.
+    obs = overhead([box((0.08, 0.06, 0.002), xy=(0.35, 0.0))], noise=NOISE_STD)
+    seg = segment(cfg, obs)
+    assert seg.instances == () and np.all(seg.labels == TABLE) and np.all(seg.pixel_labels == TABLE)
+
+
 def test_scorer_uses_depth_edges_by_default_and_euclidean_without_an_image(cfg):
     assert cfg.proposals.segmentation.method == "depth_edges"
     obs = overhead([box((0.05, 0.04, 0.03), xy=(0.30, 0.2)), box((0.05, 0.04, 0.05), xy=(0.30, 0.245))], noise=NOISE_STD)
