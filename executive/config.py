@@ -745,6 +745,8 @@ class DepthEdgesConfig:
     fragment_neighbours: int  # [-] nearest pixels that vote
     contain_min_area: float  # [m^2] a segment at least this large (image area) absorbs lower ones inside its footprint
     contain_share: float  # [-] the share of a lower segment's pixels inside the footprint for that
+    rim_width: float  # [m] segments thinner than this (mean width) around a lower one are its rim (basket walls)
+    rim_margin: float  # [m] how far outside the lower segment's footprint a rim may stand
 
     def __post_init__(self):
         _check(0.0 <= self.low_height <= 0.02, "low_height", f"must be in [0, 0.02] m, got {self.low_height}")
@@ -760,6 +762,8 @@ class DepthEdgesConfig:
         _check(1 <= self.fragment_neighbours <= 64, "fragment_neighbours", f"must be in [1, 64], got {self.fragment_neighbours}")
         _check(0.0 < self.contain_min_area <= 0.1, "contain_min_area", f"must be in (0, 0.1] m^2, got {self.contain_min_area}")
         _check(0.0 < self.contain_share <= 1.0, "contain_share", f"must be in (0, 1], got {self.contain_share}")
+        _check(0.0 <= self.rim_width <= 0.05, "rim_width", f"must be in [0, 0.05] m (0: off), got {self.rim_width}")
+        _check(0.0 <= self.rim_margin <= 0.05, "rim_margin", f"must be in [0, 0.05] m, got {self.rim_margin}")
 
 
 @dataclass(frozen=True)

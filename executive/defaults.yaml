@@ -169,6 +169,8 @@ proposals:
       fragment_neighbours: 8
       contain_min_area: 3.0e-4     # [m^2] a segment this large (~150 pixels) absorbs lower ones inside its footprint (basket floors)
       contain_share: 0.8
+      rim_width: 0.009             # [m] thinner segments standing around a lower one are its rim (basket walls; 0: off)
+      rim_margin: 0.012            # [m] a rim may stand this far outside the lower segment's footprint
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12

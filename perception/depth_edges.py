@@ -35,7 +35,10 @@ which joins every two objects that touch):
 5. *Seen-through parts*: a segment lying lower (mean height) than an adjacent segment of at least
    ``contain_min_area``, with ``contain_share`` of its pixels inside that segment's footprint
    (the convex hull of its x, y), joins it: the floor and far walls of a mesh basket seen through
-   its open top, the floor of a perforated box seen through its lid.
+   its open top, the floor of a perforated box seen through its lid. And a lower segment
+   surrounded by thin higher ones (mean width under ``rim_width``) that stand on its footprint
+   (within ``rim_margin`` of its hull), with ``contain_share`` of its pixels inside their joint
+   hull, joins them: a basket's floor and the separate pieces of its walls around it.
 6. Each cloud point takes its pixel's label (``cloud_pixel``); instances with fewer than
    ``min_cluster_points`` cloud points are :data:`~perception.segmentation.NOISE`; ids 0, 1, ... by
    decreasing size. The labelled object pixels, voxelized to ``image_voxel``, are the
@@ -283,8 +286,61 @@ def _ranges(starts: np.ndarray, counts: np.ndarray) -> np.ndarray:
     return np.repeat(np.asarray(starts) - np.r_[0, np.cumsum(counts)[:-1]], counts) + np.arange(counts.sum())
 
 
+def _group_xy(segs_list, xy, start, count) -> tuple[np.ndarray, np.ndarray]:
+    """The points of several groups of segments, concatenated, and the group index of each."""
+    idx = _ranges(np.concatenate([start[s] for s in segs_list]), np.concatenate([count[s] for s in segs_list]))
+    owner = np.concatenate([np.full(int(count[s].sum()), k) for k, s in enumerate(segs_list)])
+    return xy[idx], owner
+
+
+def _hull(pts: np.ndarray) -> np.ndarray | None:
+    """Equations (k, 3) of the x, y convex hull of ``pts`` (inside: ``pts @ eq[:, :2].T + eq[:, 2] <= 0``)."""
+    try:
+        return ConvexHull(pts).equations
+    except (QhullError, ValueError):  # too few points, or on a line
+        return None
+
+
+def _absorb_rims(parent, root, members, m_start, m_count, ga, gb, g_h, g_size, size, e_xy, e_start, e_size, p_xy,
+                 p_start, rim_px, share, margin, min_px) -> None:
+    """A lower group surrounded by thin higher ones that stand on its footprint (a basket's walls
+    around its floor seen through the open top) joins them: each thin neighbour (mean width under
+    ``rim_px`` pixels) has ``share`` of its pixels inside the lower group's hull grown by ``margin``
+    [m], and ``share`` of the lower group's pixels (at least ``min_px``) lie inside the hull of those
+    neighbours together. Writes ``parent`` (groups that already have one are left)."""
+    g_outline = np.bincount(root, weights=e_size, minlength=len(root))
+    thin = 2.0 * g_size <= rim_px * np.maximum(g_outline, 1)
+    high_first = g_h[ga] >= g_h[gb]
+    hi, lo = np.where(high_first, ga, gb), np.where(high_first, gb, ga)
+    sel = (g_h[lo] < g_h[hi]) & thin[hi] & (g_size[lo] >= min_px)
+    for L in np.unique(lo[sel]):
+        if parent[L] != L:
+            continue
+        Hs = hi[sel & (lo == L)]
+        Hs = Hs[parent[Hs] == Hs]
+        if len(Hs) == 0:
+            continue
+        segs_l = members[m_start[L]:m_start[L] + m_count[L]]
+        eq_l = _hull(e_xy[_ranges(e_start[segs_l], e_size[segs_l])])
+        if eq_l is None:
+            continue
+        segs_h = [members[m_start[H]:m_start[H] + m_count[H]] for H in Hs]
+        pts, owner = _group_xy(segs_h, p_xy, p_start, size)
+        inside = np.all(pts @ eq_l[:, :2].T + eq_l[:, 2] <= margin, axis=1)
+        on = np.bincount(owner, weights=inside, minlength=len(Hs)) / g_size[Hs] >= share
+        if not on.any():
+            continue
+        rim = np.concatenate([e_xy[_ranges(e_start[s], e_size[s])] for s, ok in zip(segs_h, on) if ok])
+        eq_r = _hull(rim)
+        if eq_r is None:
+            continue
+        pts_l = p_xy[_ranges(p_start[segs_l], size[segs_l])]
+        if np.mean(np.all(pts_l @ eq_r[:, :2].T + eq_r[:, 2] <= margin, axis=1)) >= share:
+            parent[Hs[on]] = L
+
+
 def _absorb_seen_through(labels: np.ndarray, xyz: np.ndarray, height: np.ndarray, tests: dict[int, dict],
-                         min_px: int, share: float, rounds: int = 3) -> np.ndarray:
+                         min_px: int, share: float, rounds: int = 3, rim_px: float = 0.0, rim_margin: float = 0.0) -> np.ndarray:
     """A segment lower (mean height) than an adjacent one of >= ``min_px`` pixels, with ``share`` of
     its pixels inside that one's x, y convex hull, joins it; repeated ``rounds`` times on the merged
     groups (the hull of a group is the hull of its members' outlines)."""
@@ -345,6 +401,9 @@ def _absorb_seen_through(labels: np.ndarray, xyz: np.ndarray, height: np.ndarray
             better = (frac >= share) & (frac > best[groups])
             best[groups[better]] = frac[better]
             parent[groups[better]] = A
+        if rim_px > 0:
+            _absorb_rims(parent, root, members, m_start, m_count, ga, gb, g_h, g_size, size, e_xy, e_start, e_size,
+                         p_xy, p_start, rim_px, share, rim_margin, min_px)
         if np.array_equal(parent, np.arange(n)):
             break
         for _ in range(n):  # a group absorbed by one that is absorbed in turn: follow to the end
@@ -401,7 +460,8 @@ def segment_image(xyz: np.ndarray, obj: np.ndarray, height: np.ndarray, T_world_
     labels = _compact(_merge_connected(labels, tests, cfg.merge_connected))
     labels = _compact(_absorb_fragments(labels, xyz, int(round(cfg.fragment_area / pixel**2)), cfg.fragment_radius,
                                         cfg.fragment_neighbours, pixel))
-    labels = _absorb_seen_through(labels, xyz, height, tests, int(round(cfg.contain_min_area / pixel**2)), cfg.contain_share)
+    labels = _absorb_seen_through(labels, xyz, height, tests, int(round(cfg.contain_min_area / pixel**2)), cfg.contain_share,
+                                  rim_px=cfg.rim_width / pixel, rim_margin=cfg.rim_margin)
     return _compact(labels), tests
 
 
