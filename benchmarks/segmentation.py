@@ -186,12 +186,33 @@ def markdown(result: dict) -> str:
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for m, s in result["methods"].items():
         for n, r in s["by_objects"].items():
-            k = len(result["seeds"][int(n)]) if n != "all" else sum(len(v) for v in result["seeds"].values())
+            seeds = {str(c): v for c, v in result["seeds"].items()}  # int keys, or str ones read back from JSON
+            k = len(seeds[n]) if n != "all" else sum(len(v) for v in seeds.values())
             lines.append(f"| {m} | {n} | {k} | {r['P']:.3f} | {r['R']:.3f} | {r['F']:.3f} | {r['F75']:.3f} | "
                          f"{r['one']}/{r['objects']} ({100 * r['one_share']:.1f} %) | "
                          f"{r['exact']}/{r['objects']} ({100 * r['exact_share']:.1f} %) | {r['split']} | {r['mixed']} | "
                          f"{s['time_ms']['median']:.0f} / {s['time_ms']['p90']:.0f} |")
     return "\n".join(lines) + "\n"
+
+
+LEGEND = """P / R / F: UOIS overlap precision, recall and F-measure on the cloud points (Hungarian matching of
+instances to objects by F), mean over scenes; F>=0.75: share of objects whose matched instance has F >= 0.75;
+one instance (90 %): the object's largest instance holds >= 90 % of its labelled points and is >= 90 % this
+object; exactly one instance: all its labelled points in one instance holding no other object's point (one
+stray boundary point fails it); split: objects with points in several instances; mixed: instances holding
+points of several objects (both strict, boundary points count); time: `segment` per scene (16,384 points,
+1032 x 772 image), all scenes together.
+"""
+
+
+def write_markdown(result: dict, path: Path) -> str:
+    """Write the table, the legend and the machine's load to ``path``; returns the table."""
+    table = markdown(result)
+    m = result["machine"]
+    path.write_text("# Instance segmentation benchmark\n\n" + f"`{result['command']}`\n\n" + table + "\n" + LEGEND
+                    + f"\nLoad average (1, 5, 15 min) before {m['load_avg_1m_5m_15m_before']}, after "
+                      f"{m['load_avg_1m_5m_15m_after']} on {m['cpus']} cores shared with other developers' jobs.\n")
+    return table
 
 
 def main(argv=None) -> int:
@@ -222,11 +243,7 @@ def main(argv=None) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     stem = "segmentation" + (f"_{args.tag}" if args.tag else "")
     (args.out / f"{stem}.json").write_text(json.dumps(result, indent=1))
-    table = markdown(result)
-    (args.out / f"{stem}.md").write_text(
-        "# Instance segmentation benchmark\n\n" + f"`{result['command']}`\n\n" + table
-        + f"\nLoad average (1, 5, 15 min) before {result['machine']['load_avg_1m_5m_15m_before']}, after "
-          f"{result['machine']['load_avg_1m_5m_15m_after']} on {result['machine']['cpus']} shared cores.\n")
+    table = write_markdown(result, args.out / f"{stem}.md")
     print(table)
     print(f"wrote {args.out / (stem + '.json')}")
     return 0
