@@ -26,9 +26,10 @@ which joins every two objects that touch):
    A pair that passes neither test is *connected*.
 3. *Segments*: pixels of no pair whose test statistic reaches ``seed_margin`` of its threshold are
    grouped into seeds (connected components); the other pixels join the seed they are connected
-   to (through their lowest-weight uncut pair); pixels reached by none form components of their own. Two adjacent segments
-   whose shared boundary is more than ``merge_connected`` connected pairs merge (a gap in a cut
-   line does not merge two objects, a stray cut inside one does not split it).
+   to (through their lowest-weight uncut pair); pixels reached by none form components of their
+   own. Two adjacent segments whose shared boundary is more than ``merge_connected`` connected
+   pairs merge (a gap in a cut line does not merge two objects, a stray cut inside one does not
+   split it).
 4. *Fragments*: segments smaller than ``fragment_area`` (steep side faces seen nearly edge-on,
    pixels left between cuts) join the segment most of their ``fragment_neighbours`` nearest pixels
    of larger segments within ``fragment_radius`` (3-D) belong to.
@@ -47,9 +48,11 @@ which joins every two objects that touch):
 Areas are image areas: pixels times the squared pixel footprint at the objects' median depth
 (1.4 mm at the shipped sensor's 1032 x 772 pixels and 1.3 m), so the settings hold at any resolution.
 
-Known limits: two touching objects of exactly equal height whose tops meet flush show no jump and
-no crease (only the sensor's dropouts along a gap between them can part them); an object seen in
-two pieces on either side of an occluder stays two instances; objects inside a basket join it.
+Known limits: two touching objects whose faces meet flush in one plane (equal-height tops, aligned
+side faces) show no jump and no crease; an object seen in two pieces on either side of an occluder
+stays two instances; what lies inside a basket or shows through a ring's hole joins it; wires
+touching another object are too thin for the crease test; a non-convex object splits at its own
+concave creases (a bottle's shoulder).
 Everything is vectorized numpy / scipy (the only Python loops run over segments, not pixels).
 """
 
@@ -481,11 +484,11 @@ def depth_edge_segmentation(points: np.ndarray, xyz_image: np.ndarray, T_world_c
         raise ValueError(f"cloud_pixel must be N x 2 (row, col) for {len(pts)} points, got shape {pix.shape}")
     n, c = fit_table_plane(pts, cfg.table_fit_window)
     labels = np.full(len(pts), TABLE, dtype=np.int64)
-    margin = 2.0 * cfg.image_voxel
-    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
     pixel_labels = np.full(xyz_full.shape[:2], TABLE, dtype=np.int64)
     if len(pts) == 0:
         return Segmentation((), labels, n, c, "depth_edges", pixel_labels=pixel_labels)
+    margin = 2.0 * cfg.image_voxel
+    lo, hi = pts.min(axis=0) - margin, pts.max(axis=0) + margin
     # The cloud was drawn from the table volume: only its pixels' box can hold object pixels.
     H, W = xyz_full.shape[:2]
     b0, b1 = max(int(pix[:, 0].min()) - 2, 0), min(int(pix[:, 0].max()) + 3, H)
