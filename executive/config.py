@@ -215,6 +215,226 @@ class PlanningConfig:
     planner: PlannerConfig
 
 
+# --- network ---
+FpsMethod = Literal["bucket_kdline", "bucket_kdtree", "npdu_kdtree", "vanilla"]
+KernelName = Literal["gaussian", "flat"]
+DeviceName = Literal["cpu", "cuda"]
+
+
+@dataclass(frozen=True)
+class BinsConfig:
+    """Bin classification + residual regression of the PGS prehensile parameters (the paper, Sec. III-A).
+
+    Grasp centre offsets x, y, z [m] from the interest point are binned over [-center_range_m,
+    center_range_m]; the width [m] over ``width_range_m``; azimuth theta1 over [0, 2 pi), elevation
+    theta2 over [0, pi/2], in-plane rotation theta3 over [-pi, pi) [rad]. ``grasp_symmetric``: a
+    parallel-jaw grasp equals itself turned by pi about its approach axis, so grasp targets are folded
+    to theta3 in [-pi/2, pi/2) (bins still span the paper's [-pi, pi)).
+    """
+
+    center_range_m: float  # [m] half range of the grasp-centre offset bins, per axis
+    center_bins: int
+    width_range_m: tuple[float, float]  # [m] grasp opening width range
+    width_bins: int
+    theta1_bins: int  # azimuth, over [0, 2 pi)
+    theta2_bins: int  # elevation, over [0, pi/2]
+    theta3_bins: int  # in-plane rotation, over [-pi, pi)
+    grasp_symmetric: bool
+
+    def __post_init__(self):
+        _check(0.005 <= self.center_range_m <= 0.2, "center_range_m", f"must be in [0.005, 0.2] m, got {self.center_range_m}")
+        _check(len(self.width_range_m) == 2 and 0.0 <= self.width_range_m[0] < self.width_range_m[1] <= 0.3,
+               "width_range_m", f"needs [min, max] with 0 <= min < max <= 0.3 m, got {list(self.width_range_m)}")
+        for name in ("center_bins", "width_bins", "theta1_bins", "theta2_bins", "theta3_bins"):
+            v = getattr(self, name)
+            _check(1 <= v <= 72, name, f"must be in [1, 72], got {v}")
+
+
+@dataclass(frozen=True)
+class PrehensileNetConfig:
+    """PointNet++ (multi-scale grouping) backbone with a grasp head and a suction head.
+
+    Level l of ``sa_*`` samples ``sa_npoints[l]`` centroids by farthest point sampling and groups, per
+    scale s, at most ``sa_nsamples[l][s]`` neighbours within ``sa_radii_m[l][s]`` [m] through the
+    shared MLP ``sa_mlps[l][s]``; ``fp_mlps[l]`` is the feature-propagation MLP back to level l.
+    """
+
+    num_points: int  # input cloud size
+    sa_npoints: tuple[int, ...]
+    sa_radii_m: tuple[tuple[float, ...], ...]  # [m]
+    sa_nsamples: tuple[tuple[int, ...], ...]
+    sa_mlps: tuple[tuple[tuple[int, ...], ...], ...]
+    fp_mlps: tuple[tuple[int, ...], ...]
+    head_channels: int  # hidden width of each head
+    height_scale_m: float  # [m] the input feature is the point height z / height_scale_m
+    fps: FpsMethod
+    fps_kdline_height: int  # tree height of fpsample's bucket_kdline variant
+
+    def __post_init__(self):
+        n = len(self.sa_npoints)
+        _check(n >= 1, "sa_npoints", "needs at least one set-abstraction level")
+        _check(64 <= self.num_points <= 200000, "num_points", f"must be in [64, 200000], got {self.num_points}")
+        prev = self.num_points
+        for i, m in enumerate(self.sa_npoints):
+            _check(1 <= m <= prev, "sa_npoints", f"level {i} samples {m} of {prev} points; each level needs 1..previous level's count")
+            prev = m
+        for name in ("sa_radii_m", "sa_nsamples", "sa_mlps"):
+            _check(len(getattr(self, name)) == n, name, f"needs one entry per level ({n}), got {len(getattr(self, name))}")
+        for i in range(n):
+            k = len(self.sa_radii_m[i])
+            _check(k >= 1 and len(self.sa_nsamples[i]) == k and len(self.sa_mlps[i]) == k, "sa_radii_m",
+                   f"level {i}: radii, nsamples and mlps need the same number of scales (>= 1)")
+            _check(all(0.0 < r <= 2.0 for r in self.sa_radii_m[i]), "sa_radii_m", f"level {i}: radii must be in (0, 2] m")
+            _check(all(1 <= s <= 256 for s in self.sa_nsamples[i]), "sa_nsamples", f"level {i}: nsamples must be in [1, 256]")
+            _check(all(len(m) >= 1 and all(c >= 1 for c in m) for m in self.sa_mlps[i]), "sa_mlps", f"level {i}: each MLP needs >= 1 positive width")
+        _check(len(self.fp_mlps) == n and all(len(m) >= 1 and all(c >= 1 for c in m) for m in self.fp_mlps), "fp_mlps",
+               f"needs {n} MLPs (one per level) of positive widths")
+        _check(1 <= self.head_channels <= 1024, "head_channels", f"must be in [1, 1024], got {self.head_channels}")
+        _check(0.001 <= self.height_scale_m <= 10.0, "height_scale_m", f"must be in [0.001, 10] m, got {self.height_scale_m}")
+        _check(1 <= self.fps_kdline_height <= 16, "fps_kdline_height", f"must be in [1, 16], got {self.fps_kdline_height}")
+
+
+@dataclass(frozen=True)
+class SegmentationNetConfig:
+    """The improved U-Net on the organized XYZ image (GroupNorm + ReLU, dilations, ESP modules).
+
+    The H x W x 3 world XYZ image is subsampled by ``input_stride`` (every stride-th pixel, so depth
+    edges are not blurred) and zero-padded to a multiple of 16; x and y are centred on the mean of the
+    valid pixels, and all three are divided by ``xyz_scale_m``.
+    """
+
+    input_stride: int
+    channels: tuple[int, int, int, int, int]  # per U-Net level, the last is the bottleneck
+    groups: int  # GroupNorm groups (divides every channel count)
+    esp_branches: int  # parallel dilated branches in an ESP module (dilations 1, 2, 4, ...)
+    bottleneck_dilation: int  # dilation of the 9th (bottleneck) convolution
+    num_classes: int  # 3: background, table, object (UOIS); 2: background, object
+    xyz_scale_m: float  # [m]
+
+    def __post_init__(self):
+        _check(1 <= self.input_stride <= 16, "input_stride", f"must be in [1, 16], got {self.input_stride}")
+        _check(all(c >= 1 for c in self.channels), "channels", "must be positive")
+        _check(self.groups >= 1 and all(c % self.groups == 0 for c in self.channels), "groups",
+               f"must divide every channel count {list(self.channels)}, got {self.groups}")
+        _check(2 <= self.esp_branches <= 6, "esp_branches", f"must be in [2, 6], got {self.esp_branches}")
+        _check(all(c % self.esp_branches == 0 for c in self.channels[2:]), "esp_branches",
+               f"must divide the channels of the ESP levels 3..5 {list(self.channels[2:])}, got {self.esp_branches}")
+        _check(1 <= self.bottleneck_dilation <= 8, "bottleneck_dilation", f"must be in [1, 8], got {self.bottleneck_dilation}")
+        _check(self.num_classes in (2, 3), "num_classes", f"must be 2 (background, object) or 3 (background, table, object), got {self.num_classes}")
+        _check(0.01 <= self.xyz_scale_m <= 10.0, "xyz_scale_m", f"must be in [0.01, 10] m, got {self.xyz_scale_m}")
+
+
+@dataclass(frozen=True)
+class MeanShiftConfig:
+    """Mean-shift clustering of the predicted object centres (xyz + offset) into instances."""
+
+    bandwidth_m: float  # [m] kernel bandwidth
+    kernel: KernelName
+    max_iters: int
+    num_seeds: int  # seeds drawn by farthest point sampling of the votes
+    min_instance_pixels: int  # instances smaller than this (at the network's resolution) are dropped
+
+    def __post_init__(self):
+        _check(0.001 <= self.bandwidth_m <= 0.5, "bandwidth_m", f"must be in [0.001, 0.5] m, got {self.bandwidth_m}")
+        _check(1 <= self.max_iters <= 200, "max_iters", f"must be in [1, 200], got {self.max_iters}")
+        _check(1 <= self.num_seeds <= 10000, "num_seeds", f"must be in [1, 10000], got {self.num_seeds}")
+        _check(0 <= self.min_instance_pixels <= 100000, "min_instance_pixels", f"must be in [0, 100000], got {self.min_instance_pixels}")
+
+
+@dataclass(frozen=True)
+class NetworkLossConfig:
+    """Loss weights: loss_pre = grasp (focal + bins + score) + suction (same); loss_nonpre = lambda_fg l_fg + lambda_co l_co."""
+
+    focal_alpha: float
+    focal_gamma: float
+    grasp_focal: float
+    grasp_bins: float
+    grasp_score: float
+    suction_focal: float
+    suction_bins: float
+    suction_score: float
+    lambda_fg: float
+    lambda_co: float
+    huber_delta_m: float  # [m] where the centre-offset Huber loss turns from quadratic to linear
+
+    def __post_init__(self):
+        _check(0.0 <= self.focal_alpha <= 1.0, "focal_alpha", f"must be in [0, 1], got {self.focal_alpha}")
+        _check(0.0 <= self.focal_gamma <= 10.0, "focal_gamma", f"must be in [0, 10], got {self.focal_gamma}")
+        for name in ("grasp_focal", "grasp_bins", "grasp_score", "suction_focal", "suction_bins", "suction_score", "lambda_fg", "lambda_co"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1000.0, name, f"must be in [0, 1000], got {v}")
+        _check(1e-5 <= self.huber_delta_m <= 1.0, "huber_delta_m", f"must be in [1e-5, 1] m, got {self.huber_delta_m}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Adam + divide-on-plateau schedule, as the paper (batch 8); ``iterations`` optimizer steps in all."""
+
+    lr: float
+    lr_decay: float  # factor applied when the validation loss plateaus
+    plateau_patience: int  # [epochs] without improvement before the decay
+    min_lr: float
+    weight_decay: float
+    batch_size: int
+    iterations: int
+    val_fraction: float  # share of the scenes held out for validation (split by file name hash)
+    checkpoint_every: int  # [iterations]
+    num_workers: int  # DataLoader worker processes (0: in the main process)
+    augment: bool  # random rotation about the vertical axis and 1 mm jitter (prehensile only)
+
+    def __post_init__(self):
+        _check(1e-7 <= self.lr <= 1.0, "lr", f"must be in [1e-7, 1], got {self.lr}")
+        _check(0.0 < self.lr_decay <= 1.0, "lr_decay", f"must be in (0, 1], got {self.lr_decay}")
+        _check(0 <= self.plateau_patience <= 1000, "plateau_patience", f"must be in [0, 1000], got {self.plateau_patience}")
+        _check(0.0 <= self.min_lr <= self.lr, "min_lr", f"must be in [0, lr], got {self.min_lr}")
+        _check(0.0 <= self.weight_decay <= 1.0, "weight_decay", f"must be in [0, 1], got {self.weight_decay}")
+        _check(1 <= self.batch_size <= 1024, "batch_size", f"must be in [1, 1024], got {self.batch_size}")
+        _check(1 <= self.iterations <= 10_000_000, "iterations", f"must be in [1, 1e7], got {self.iterations}")
+        _check(0.0 <= self.val_fraction < 1.0, "val_fraction", f"must be in [0, 1), got {self.val_fraction}")
+        _check(1 <= self.checkpoint_every, "checkpoint_every", f"must be >= 1, got {self.checkpoint_every}")
+        _check(0 <= self.num_workers <= 64, "num_workers", f"must be in [0, 64], got {self.num_workers}")
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    """Turning network outputs into proposals."""
+
+    grasp_threshold: float  # positivity probability a point needs to propose a grasp
+    suction_threshold: float
+    max_grasps: int
+    max_suctions: int
+    nms_distance_m: float  # [m] proposals closer than this to a better one are dropped
+    nms_angle_rad: float  # [rad] ... when their approach axes are also within this angle
+    num_threads: int  # torch CPU threads (0: leave torch's default)
+
+    def __post_init__(self):
+        for name in ("grasp_threshold", "suction_threshold"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1.0, name, f"must be in [0, 1], got {v}")
+        for name in ("max_grasps", "max_suctions"):
+            v = getattr(self, name)
+            _check(1 <= v <= 100000, name, f"must be in [1, 100000], got {v}")
+        _check(0.0 <= self.nms_distance_m <= 0.5, "nms_distance_m", f"must be in [0, 0.5] m, got {self.nms_distance_m}")
+        _check(0.0 <= self.nms_angle_rad <= 3.1416, "nms_angle_rad", f"must be in [0, pi] rad, got {self.nms_angle_rad}")
+        _check(0 <= self.num_threads <= 256, "num_threads", f"must be in [0, 256], got {self.num_threads}")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """The learned PGS scorer: sizes, bin coding, losses, training and inference settings."""
+
+    bins: BinsConfig
+    prehensile: PrehensileNetConfig
+    segmentation: SegmentationNetConfig
+    meanshift: MeanShiftConfig
+    loss: NetworkLossConfig
+    train_prehensile: TrainConfig
+    train_segmentation: TrainConfig
+    inference: InferenceConfig
+    device: DeviceName  # where training and inference run
+# --- end network ---
+
+
 @dataclass(frozen=True)
 class PgsConfig:
     """All settings of a run."""
@@ -224,6 +444,8 @@ class PgsConfig:
     sim: SimConfig
     planning: PlanningConfig
     limits: LimitsConfig
+    # --- network ---
+    network: NetworkConfig
 
 
 # ------------------------------------------------------------------------------------------------

@@ -40,3 +40,66 @@ planning:
   planner: {name: RRTConnect, time_budget_s: 1.0, simplify_time_s: 0.05, resolution: 0.02}
 
 limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
+
+# --- network ---
+# The learned PGS scorer (perception/pgsnet). Paper settings where the paper gives them: 16,384 input
+# points, Adam, batch 8, segmentation lr 1e-4 for 30k iterations. The paper's prehensile lr 0.02
+# (see benchmarks/results/pgsnet_lr.json for our check of it with Adam); we start at 0.002 and divide by 10
+# on plateau as the paper does.
+network:
+  bins:
+    center_range_m: 0.04           # [m] grasp-centre offset from its point, per axis, in [-0.04, 0.04]
+    center_bins: 8                 # 1 cm bins
+    width_range_m: [0.0, 0.05]     # [m] the SmartGripper's 50 mm opening
+    width_bins: 10                 # 5 mm bins
+    theta1_bins: 12                # azimuth [0, 2 pi): 30 deg bins
+    theta2_bins: 6                 # elevation [0, pi/2]: 15 deg bins
+    theta3_bins: 12                # in-plane rotation [-pi, pi): 30 deg bins
+    grasp_symmetric: true          # fold grasp targets to theta3 in [-pi/2, pi/2)
+  prehensile:
+    num_points: 16384
+    sa_npoints: [2048, 512, 128, 32]
+    sa_radii_m: [[0.01, 0.02], [0.02, 0.04], [0.04, 0.08], [0.08, 0.16]]
+    sa_nsamples: [[8, 16], [8, 16], [8, 16], [8, 16]]
+    sa_mlps:
+      - [[16, 16, 32], [16, 16, 32]]
+      - [[32, 32, 64], [32, 48, 64]]
+      - [[64, 64, 128], [64, 96, 128]]
+      - [[128, 128, 256], [128, 128, 256]]
+    fp_mlps: [[64, 64], [128, 128], [128, 128], [256, 256]]
+    head_channels: 64
+    height_scale_m: 0.1            # [m]
+    fps: bucket_kdline             # fpsample's fastest variant here
+    fps_kdline_height: 7
+  segmentation:
+    input_stride: 4                # 1032 x 772 -> 258 x 193 -> padded to 272 x 208
+    channels: [16, 32, 64, 128, 128]
+    groups: 4
+    esp_branches: 4
+    bottleneck_dilation: 2
+    num_classes: 3                 # background, table, object
+    xyz_scale_m: 0.25              # [m]
+  meanshift: {bandwidth_m: 0.02, kernel: gaussian, max_iters: 10, num_seeds: 100, min_instance_pixels: 20}
+  loss:
+    focal_alpha: 0.25              # Lin et al.
+    focal_gamma: 2.0
+    grasp_focal: 1.0
+    grasp_bins: 1.0
+    grasp_score: 1.0
+    suction_focal: 1.0
+    suction_bins: 1.0
+    suction_score: 1.0
+    lambda_fg: 1.0
+    lambda_co: 10.0
+    huber_delta_m: 0.01            # [m]
+  train_prehensile:
+    {lr: 0.002, lr_decay: 0.1, plateau_patience: 3, min_lr: 1.0e-6, weight_decay: 0.0, batch_size: 8,
+     iterations: 20000, val_fraction: 0.1, checkpoint_every: 500, num_workers: 2, augment: true}
+  train_segmentation:
+    {lr: 0.0001, lr_decay: 0.1, plateau_patience: 3, min_lr: 1.0e-7, weight_decay: 0.0, batch_size: 8,
+     iterations: 30000, val_fraction: 0.1, checkpoint_every: 1000, num_workers: 2, augment: false}
+  inference:
+    {grasp_threshold: 0.5, suction_threshold: 0.5, max_grasps: 100, max_suctions: 100,
+     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 2}
+  device: cpu                      # cpu | cuda
+# --- end network ---

@@ -23,7 +23,7 @@ BAD_CONFIGS = [
     ("planning: {planner: {name: Dijkstra}}\n", "planning.planner.name: 'Dijkstra' is not valid (valid: RRTConnect,"),
     ("planning: {ik: {solver: trac_ik}}\n", "planning.ik.solver: 'trac_ik' is not valid (valid: placo, pinocchio)"),
     ("robot: {home: {left: [0, 1]}}\n", "robot.home.left: needs 7 joint values, got 2"),
-    ("sensors: {}\n", "sensors: unknown key (valid: robot, world, sim, planning, limits)"),
+    ("sensors: {}\n", "sensors: unknown key (valid: robot, world, sim, planning, limits"),
     ("- just\n- a list\n", "expected a mapping of sections"),
     ("robot: {backend: [unclosed\n", "not valid YAML at line"),
 ]
