@@ -253,11 +253,13 @@ def segmentation_inputs(arrays: dict, seg_cfg) -> dict:
     fg = np.where(ok, fg, 0)
     inst = np.where(ok, subsample(arrays["instance"], s), 0).astype(np.int64)
     off = np.where(ok[..., None], subsample(arrays["center_offset"], s), 0.0).astype(np.float32)
-    return {"input": x, "fg_label": pad(fg), "instance": pad(inst), "center_offset": pad(off).transpose(2, 0, 1).copy()}
+    return {"input": x, "valid": pad(ok, False), "fg_label": pad(fg), "instance": pad(inst),
+            "center_offset": pad(off).transpose(2, 0, 1).copy()}
 
 
 class SegmentationDataset(Dataset):
-    """Samples -> dict of tensors: ``input`` (3, Hp, Wp), ``fg_label``, ``instance`` (Hp, Wp), ``center_offset`` (3, Hp, Wp)."""
+    """Samples -> dict of tensors: ``input`` (3, Hp, Wp), ``valid``, ``fg_label``, ``instance`` (Hp, Wp),
+    ``center_offset`` (3, Hp, Wp)."""
 
     def __init__(self, files: list[Path], seg_cfg):
         self.files = list(files)

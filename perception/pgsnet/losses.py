@@ -13,7 +13,8 @@ Nonprehensile branch (UOIS)::
 
     loss_nonpre = lambda_fg * sum_i w_i CE(F_hat_i, F_i) + lambda_co * sum_i w'_i Huber(V'_i - (c_i - D_i))
 
-with ``w_i`` inversely proportional to the pixel count of pixel i's ground-truth class and ``w'_i``
+over the pixels with a depth reading, with ``w_i`` inversely proportional to the pixel count of pixel
+i's ground-truth class and ``w'_i``
 inversely proportional to the pixel count of its object instance, both normalized to sum to 1 per image.
 """
 
@@ -108,9 +109,10 @@ def inverse_count_weights(labels: torch.Tensor, mask: torch.Tensor | None = None
     return w.view_as(labels).to(torch.float32)
 
 
-def foreground_loss(logits: torch.Tensor, labels: torch.Tensor) -> torch.Tensor:
-    """Class-weighted cross entropy, (B, C, H, W) logits vs (B, H, W) class labels; mean over images."""
-    w = inverse_count_weights(labels)
+def foreground_loss(logits: torch.Tensor, labels: torch.Tensor, valid: torch.Tensor | None = None) -> torch.Tensor:
+    """Class-weighted cross entropy, (B, C, H, W) logits vs (B, H, W) class labels, over the ``valid``
+    pixels (B, H, W) (pixels without depth or padding carry no label); mean over images."""
+    w = inverse_count_weights(labels, valid)
     ce = F.cross_entropy(logits, labels.long(), reduction="none")
     return (w * ce).sum(dim=(1, 2)).mean()
 
@@ -127,7 +129,7 @@ def center_offset_loss(offsets: torch.Tensor, target: torch.Tensor, instance: to
 
 def segmentation_loss(out: dict, targets: dict, loss_cfg) -> dict[str, torch.Tensor]:
     """``fg``, ``co`` (weighted) and ``total`` = lambda_fg l_fg + lambda_co l_co."""
-    fg = loss_cfg.lambda_fg * foreground_loss(out["fg_logits"], targets["fg_label"])
+    fg = loss_cfg.lambda_fg * foreground_loss(out["fg_logits"], targets["fg_label"], targets.get("valid"))
     co = loss_cfg.lambda_co * center_offset_loss(out["offsets"], targets["center_offset"], targets["instance"],
                                                  loss_cfg.huber_delta_m)
     return {"fg": fg, "co": co, "total": fg + co}

@@ -99,6 +99,8 @@ class LearnedScorer:
     """The learned PGS scorer. ``models``: a LoadedModels or a model directory; inference settings from
     ``inference_cfg`` (an InferenceConfig; default: the prehensile model's own network config)."""
 
+    match_dist_m = 0.01  # [m] a point takes a labelled pixel's instance only within this distance of its point
+
     def __init__(self, models: LoadedModels | str | Path, inference_cfg=None, device: str = "cpu"):
         self.models = models if isinstance(models, LoadedModels) else load_models(models, device)
         self.device = torch.device(device)
@@ -152,31 +154,34 @@ class LearnedScorer:
             lab, _ = cluster_centres(votes, ms.bandwidth_m, ms.kernel, ms.max_iters, ms.num_seeds, ms.min_instance_pixels)
             labels_low[obj] = lab
         t2 = time.perf_counter()
-        H, W = np.asarray(xyz_world).shape[:2]
+        # back to the input resolution: a pixel takes the label of its low-resolution pixel (the one of
+        # its stride x stride block that the network saw) if their points are within match_dist_m
+        xyz_full = np.nan_to_num(np.asarray(xyz_world, dtype=np.float32))
+        H, W = xyz_full.shape[:2]
         rows = np.minimum(np.arange(H) // s, h - 1)
         cols = np.minimum(np.arange(W) // s, w - 1)
         full = labels_low[rows[:, None], cols[None, :]]
-        full_valid = np.isfinite(xyz_world).all(axis=-1) & (np.abs(np.nan_to_num(xyz_world)).sum(axis=-1) > 0)
+        near = np.linalg.norm(xyz_full - xyz_low[rows[:, None], cols[None, :]], axis=-1) <= self.match_dist_m
+        full_valid = np.isfinite(xyz_world).all(axis=-1) & (np.abs(xyz_full).sum(axis=-1) > 0)
         if valid is not None:
             full_valid &= np.asarray(valid, dtype=bool)
-        full = np.where(full_valid, full, 0).astype(np.int32)
-        return {"instance_map": full, "instance_map_low": labels_low, "xyz_low": xyz_low,
+        full = np.where(full_valid & near, full, 0).astype(np.int32)
+        return {"instance_map": full, "instance_map_low": np.where(ok, labels_low, -1), "xyz_low": xyz_low,
                 "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1)}}
 
-    @staticmethod
-    def instances_of_cloud(cloud: np.ndarray, seg: dict, cloud_pixel: np.ndarray | None, max_dist_m: float = 0.01) -> tuple[dict, ...]:
-        """Instances as (id, centroid [m], cloud point indices): by ``cloud_pixel`` when given, else by the
-        nearest labelled pixel within ``max_dist_m`` [m]."""
+    def instances_of_cloud(self, cloud: np.ndarray, seg: dict, cloud_pixel: np.ndarray | None) -> tuple[dict, ...]:
+        """Instances as (id, centroid [m], cloud point indices): by ``cloud_pixel`` in the instance map
+        when given, else by the nearest valid pixel the network saw (within ``match_dist_m``)."""
         if cloud_pixel is not None:
             cp = np.asarray(cloud_pixel, dtype=np.int64)
             lab = seg["instance_map"][cp[:, 0], cp[:, 1]]
         else:
             low = seg["instance_map_low"]
-            m = low > 0
+            m = low >= 0
             lab = np.zeros(len(cloud), dtype=np.int32)
             if m.any():
                 d, i = cKDTree(seg["xyz_low"][m]).query(cloud, k=1)
-                lab = np.where(d <= max_dist_m, low[m][i], 0)
+                lab = np.where(d <= self.match_dist_m, low[m][i], 0)
         out = []
         for k in np.unique(lab[lab > 0]):
             idx = np.flatnonzero(lab == k)

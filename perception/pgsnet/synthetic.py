@@ -257,3 +257,34 @@ def instance_targets(scene: SynthScene) -> tuple[np.ndarray, np.ndarray]:
         m = inst == k + 1
         offsets[m] = (obj.center - scene.xyz_world[m]).astype(np.float32)
     return inst, offsets
+
+
+SMALL_TABLE_X = (0.25, 0.50)
+SMALL_TABLE_Y = (-0.15, 0.15)
+
+
+def synthetic_sample(rng: np.random.Generator, n_objects: int = 4, num_points: int = 1536,
+                     camera: SynthCamera = SynthCamera((0.375, 0.0, 0.55), width=258, height=193), x_range=SMALL_TABLE_X,
+                     y_range=SMALL_TABLE_Y) -> tuple[dict, SynthScene, SynthLabels]:
+    """(on-disk sample dict, scene, labels) of a random scene; defaults: a small table and image, for tests."""
+    from .dataset import sample_from_labels
+
+    objs = random_objects(n_objects, rng, x_range=x_range, y_range=y_range)
+    sc = render(objs, rng, num_points=num_points, camera=camera, x_range=x_range, y_range=y_range)
+    lab = analytic_labels(sc)
+    sample = sample_from_labels(sc.cloud, lab.grasp_positive, lab.grasp_pose, lab.grasp_width, lab.grasp_score,
+                                lab.suction_positive, lab.suction_pose, lab.suction_score, sc.xyz_world, sc.valid,
+                                sc.seg, [o.center for o in objs], cloud_pixel=sc.cloud_pixel)
+    return sample, sc, lab
+
+
+def tiny_network_config(ncfg, num_points: int = 1536):
+    """A copy of a NetworkConfig with small model sizes (~1.5k points, narrow MLPs), for tests and demos."""
+    import dataclasses
+
+    pre = dataclasses.replace(
+        ncfg.prehensile, num_points=num_points, sa_npoints=(256, 64), sa_radii_m=((0.02, 0.04), (0.04, 0.08)),
+        sa_nsamples=((8, 16), (8, 16)), sa_mlps=(((16, 16, 32), (16, 16, 32)), ((32, 32, 64), (32, 32, 64))),
+        fp_mlps=((32, 32), (64, 64)), head_channels=32)
+    seg = dataclasses.replace(ncfg.segmentation, input_stride=2, channels=(8, 16, 16, 32, 32))
+    return dataclasses.replace(ncfg, prehensile=pre, segmentation=seg)

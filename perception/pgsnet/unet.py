@@ -79,6 +79,9 @@ class SegmentationUNet(nn.Module):
         self.dec1 = nn.Sequential(conv_gn_relu(c2 + c1, c1, g), conv_gn_relu(c1, c1, g))
         self.fg_head = nn.Conv2d(c1, self.num_classes, 1)
         self.offset_head = nn.Conv2d(c1, 3, 1)
+        with torch.no_grad():  # start from zero offsets (every pixel votes for itself), not random metres
+            self.offset_head.weight.mul_(0.01)
+            self.offset_head.bias.zero_()
 
     @staticmethod
     def _up(x: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
