@@ -58,9 +58,11 @@ network:
     grasp_symmetric: true          # fold grasp targets to theta3 in [-pi/2, pi/2)
   prehensile:
     num_points: 16384
-    sa_npoints: [2048, 512, 128, 32]
+    # GPR's / PointRCNN's sampling (4096, 1024, 256, 64 centroids; 16 + 32 neighbours) with narrower MLPs:
+    # 0.63 M parameters (2.5 MB of float32 weights)
+    sa_npoints: [4096, 1024, 256, 64]
     sa_radii_m: [[0.01, 0.02], [0.02, 0.04], [0.04, 0.08], [0.08, 0.16]]
-    sa_nsamples: [[8, 16], [8, 16], [8, 16], [8, 16]]
+    sa_nsamples: [[16, 32], [16, 32], [16, 32], [16, 32]]
     sa_mlps:
       - [[16, 16, 32], [16, 16, 32]]
       - [[32, 32, 64], [32, 48, 64]]

@@ -214,10 +214,10 @@ def fit(kind: str, model: torch.nn.Module, train_ds, val_ds, collate, tcfg, loss
             step += 1
             n += 1
             for k, v in terms.items():
-                sums[k] = sums.get(k, 0.0) + float(v)
+                sums[k] = sums.get(k, 0.0) + float(v.detach())
             if bar is not None:
                 bar.update(1)
-                bar.set_postfix(loss=f"{float(terms['total']):.4f}", lr=f"{opt.param_groups[0]['lr']:.1e}")
+                bar.set_postfix(loss=f"{float(terms['total'].detach()):.4f}", lr=f"{opt.param_groups[0]['lr']:.1e}")
             if step % tcfg.checkpoint_every == 0:
                 save_checkpoint()
             if step >= tcfg.iterations:
