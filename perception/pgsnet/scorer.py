@@ -160,12 +160,15 @@ class LearnedScorer:
         H, W = xyz_full.shape[:2]
         rows = np.minimum(np.arange(H) // s, h - 1)
         cols = np.minimum(np.arange(W) // s, w - 1)
-        full = labels_low[rows[:, None], cols[None, :]]
-        near = np.linalg.norm(xyz_full - xyz_low[rows[:, None], cols[None, :]], axis=-1) <= self.match_dist_m
-        full_valid = np.isfinite(xyz_world).all(axis=-1) & (np.abs(xyz_full).sum(axis=-1) > 0)
-        if valid is not None:
-            full_valid &= np.asarray(valid, dtype=bool)
-        full = np.where(full_valid & near, full, 0).astype(np.int32)
+        full = labels_low[rows[:, None], cols[None, :]].astype(np.int32)
+        r, c = np.nonzero(full)
+        if len(r):
+            src = xyz_low[rows[r], cols[c]]
+            bad = np.linalg.norm(xyz_full[r, c] - src, axis=1) > self.match_dist_m
+            bad |= ~np.isfinite(np.asarray(xyz_world)[r, c]).all(axis=1)
+            if valid is not None:
+                bad |= ~np.asarray(valid, dtype=bool)[r, c]
+            full[r[bad], c[bad]] = 0
         return {"instance_map": full, "instance_map_low": np.where(ok, labels_low, -1), "xyz_low": xyz_low,
                 "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1)}}
 
