@@ -43,9 +43,10 @@ limits: {velocity_scale: 1.0, acceleration_scale: 1.0, jerk_scale: 1.0}
 
 # --- network ---
 # The learned PGS scorer (perception/pgsnet). Paper settings where the paper gives them: 16,384 input
-# points, Adam, batch 8, segmentation lr 1e-4 for 30k iterations. The paper's prehensile lr 0.02
-# (see benchmarks/results/pgsnet_lr.json for our check of it with Adam); we start at 0.002 and divide by 10
-# on plateau as the paper does.
+# points, Adam, batch 8, segmentation lr 1e-4 for 30k iterations. The paper's prehensile lr 0.02 is 10x
+# Adam's usual scale; in our small check (benchmarks/pgsnet_lr_check.py, tiny model, synthetic scenes) it
+# did not diverge but ended with a higher validation loss than 0.002 (11.2 vs 10.4), so we start at 0.002
+# and divide by 10 on plateau as the paper does. Recheck on the real data set.
 network:
   bins:
     center_range_m: 0.04           # [m] grasp-centre offset from its point, per axis, in [-0.04, 0.04]
