@@ -30,6 +30,8 @@ def scene():
 @pytest.fixture(scope="module")
 def trained(tiny, scene):
     """Both tiny models overfit on the one scene (module-scoped: trained once)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny tensors: one thread is as fast and does not spin against other jobs
     torch.manual_seed(0)
     sample, _, _ = scene
     coding = PrehensileCoding.from_config(tiny.bins)
@@ -60,6 +62,7 @@ def trained(tiny, scene):
         terms["total"].backward()
         opt.step()
         seg_losses.append(terms["total"].item())
+    torch.set_num_threads(threads)
     return pre.eval(), seg.eval(), pre_losses, seg_losses, plan, targets
 
 

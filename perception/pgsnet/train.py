@@ -222,6 +222,8 @@ def fit(kind: str, model: torch.nn.Module, train_ds, val_ds, collate, tcfg, loss
                 save_checkpoint()
             if step >= tcfg.iterations:
                 break
+        if n == 0:
+            raise TrainingError(f"{kind}: the training split yields no batch (valid: at least one sample)")
         epoch += 1
         train_terms = {k: v / max(n, 1) for k, v in sums.items()}
         val_terms = evaluate_loss(kind, model, loader(val_ds, False, 0), loss_cfg, device) if val_ds is not None and len(val_ds) else {}
