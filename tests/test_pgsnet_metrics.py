@@ -35,8 +35,9 @@ def test_grasp_ap_by_friction_and_ranking():
     assert r["AP"] == pytest.approx(expect_k.mean() * 5 / 6)
     # the same grasps ranked worst-first score lower
     assert grasp_ap(-conf, mf)["AP"] < r["AP"]
-    # collisions / failures flagged as <= 0 never count
-    assert grasp_ap(conf, np.full(50, -1.0))["AP"] == 0.0
+    # collisions / failures flagged as negative, NaN or inf never count; needing no friction always counts
+    assert grasp_ap(conf, np.full(50, -1.0))["AP"] == 0.0 and grasp_ap(conf, np.full(50, np.nan))["AP"] == 0.0
+    assert grasp_ap(conf, np.zeros(50))["AP"] == 1.0
 
 
 def test_suction_ap_thresholds():

@@ -3,8 +3,8 @@
 - Grasp AP (GraspNet-1Billion): the predictions of a scene are sorted by confidence; for each friction
   coefficient mu in 0.2, 0.4, ..., 1.2 and each k = 1..50, precision@k is the share of the top k that
   succeed at mu, a grasp succeeding at mu when it is collision-free and force-closure with friction mu,
-  i.e. when its *minimum friction* (the smallest mu that makes it succeed; inf or <= 0 for a grasp in
-  collision or never force-closure) is <= mu. Fewer than k predictions count as failures (the sum is
+  i.e. when its *minimum friction* (the smallest mu >= 0 that makes it succeed; inf, NaN or negative
+  for a grasp in collision or never force-closure) is <= mu. Fewer than k predictions count as failures (the sum is
   divided by k). AP is the mean over k and mu, AP_0.8 / AP_0.4 the mean over k at mu = 0.8 / 0.4.
 - Suction AP (SuctionNet-1Billion): the same precision@k over quality thresholds 0.2, 0.4, 0.6, 0.8,
   a suction succeeding at a threshold when its quality (seal score x wrench score, 0 in collision) is
@@ -47,7 +47,7 @@ def grasp_ap_table(confidence: np.ndarray, min_friction: np.ndarray, frictions=G
                    top_k: int = TOP_K) -> np.ndarray:
     """(top_k, len(frictions)) precision@k of one scene's predicted grasps (GraspNet's accuracy tensor)."""
     mf = _sorted(confidence, min_friction)
-    ok = np.isfinite(mf) & (mf > 0)
+    ok = np.isfinite(mf) & (mf >= 0)
     return np.stack([precision_at_k(ok & (mf <= mu), top_k) for mu in frictions], axis=1)
 
 

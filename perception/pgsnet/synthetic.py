@@ -288,3 +288,107 @@ def tiny_network_config(ncfg, num_points: int = 1536):
         fp_mlps=((32, 32), (64, 64)), head_channels=32)
     seg = dataclasses.replace(ncfg.segmentation, input_stride=2, channels=(8, 16, 16, 32, 32))
     return dataclasses.replace(ncfg, prehensile=pre, segmentation=seg)
+
+
+# ------------------------------------------------------------------------------------------------
+# Analytic evaluation of predicted grasps and suctions (the metrics' inputs) on synthetic scenes
+# ------------------------------------------------------------------------------------------------
+def _box_frame(obj: SynthObject) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+    R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    half = np.array([obj.size[0] / 2, obj.size[1] / 2, obj.size[2] / 2])
+    return R, obj.center, half
+
+
+def _box_contacts(p: np.ndarray, y: np.ndarray, obj: SynthObject):
+    """(chord [m], inward normals at the +y and -y exits) of the line p + t y through the box, or None."""
+    R, ctr, half = _box_frame(obj)
+    pl, yl = R.T @ (p - ctr), R.T @ y
+    if np.any(np.abs(pl) > half + 1e-9):
+        return None
+    normals, ts = [], []
+    for sign in (1.0, -1.0):
+        d = sign * yl
+        with np.errstate(divide="ignore"):
+            t = np.where(np.abs(d) > 1e-12, (np.sign(d) * half - pl) / d, np.inf)
+        i = int(np.argmin(t))
+        n_local = np.zeros(3)
+        n_local[i] = -np.sign(d[i])  # inward normal of the exit face
+        normals.append(R @ n_local)
+        ts.append(t[i])
+    return ts[0] + ts[1], normals
+
+
+def _cylinder_contacts(p: np.ndarray, y: np.ndarray, obj: SynthObject):
+    r, h = obj.size[0], obj.size[2]
+    q = p[:2] - np.asarray(obj.center_xy)
+    if q @ q > r * r or not 0.0 <= p[2] <= h:
+        return None
+    normals, ts = [], []
+    for sign in (1.0, -1.0):
+        d = sign * y
+        a = d[0] ** 2 + d[1] ** 2
+        t_side = np.inf
+        if a > 1e-12:
+            b = 2 * (q @ d[:2])
+            t_side = (-b + math.sqrt(max(b * b - 4 * a * (q @ q - r * r), 0.0))) / (2 * a)
+        t_cap = ((h if d[2] > 0 else 0.0) - p[2]) / d[2] if abs(d[2]) > 1e-12 else np.inf
+        if t_side <= t_cap:
+            e = q + t_side * d[:2]
+            normals.append(-np.array([e[0], e[1], 0.0]) / max(np.linalg.norm(e), 1e-12))
+            ts.append(t_side)
+        else:
+            normals.append(np.array([0.0, 0.0, -math.copysign(1.0, d[2])]))
+            ts.append(t_cap)
+    return ts[0] + ts[1], normals
+
+
+def grasp_min_friction(scene: SynthScene, poses: np.ndarray, widths: np.ndarray, max_width: float = 0.05) -> np.ndarray:
+    """(G,) smallest friction coefficient at which each grasp (T_world_tcp, opening width [m]) holds.
+
+    The closing line through the TCP must cross an object (the TCP inside it) and the object's chord
+    along it must fit the opening (chord <= width <= max_width, else the jaws collide: inf); with the
+    two contacts' inward normals n1, n2 at angles b1, b2 to the closing line, two-finger force closure
+    needs mu >= tan(max(b1, b2)). Approaches from below the table plane are inf. Collisions of the
+    fingers with other objects or the table are not checked.
+    """
+    out = np.full(len(poses), np.inf)
+    for g, (T, w) in enumerate(zip(np.asarray(poses), np.asarray(widths))):
+        p, y, z = T[:3, 3], T[:3, 1] / np.linalg.norm(T[:3, 1]), T[:3, 2]
+        if z[2] > 0 or w > max_width + 1e-9:
+            continue
+        for obj in scene.objects:
+            hit = _box_contacts(p, y, obj) if obj.kind == "box" else _cylinder_contacts(p, y, obj)
+            if hit is None:
+                continue
+            chord, (n_plus, n_minus) = hit
+            if chord > w + 1e-9:
+                break
+            # the +y jaw pushes along -y at its contact: the friction cone must hold -y; the -y jaw holds +y
+            cos_b = min(float(n_plus @ -y), float(n_minus @ y))
+            if cos_b > 1e-6:
+                out[g] = math.tan(math.acos(min(cos_b, 1.0)))
+            break
+    return out
+
+
+def suction_quality(scene: SynthScene, poses: np.ndarray, cup_radius: float = 0.01, tol: float = 0.002) -> np.ndarray:
+    """(S,) quality in [0, 1] of suction poses: the cup centre on a top face (within ``tol`` [m]) with the
+    whole cup disc on the face gives cos(angle between the approach and the face's inward normal); else 0."""
+    out = np.zeros(len(poses))
+    for k, T in enumerate(np.asarray(poses)):
+        p, z = T[:3, 3], T[:3, 2]
+        for obj in scene.objects:
+            if abs(p[2] - obj.size[2]) > tol:
+                continue
+            rel = p[:2] - np.asarray(obj.center_xy)
+            if obj.kind == "box":
+                c, s = math.cos(obj.yaw), math.sin(obj.yaw)
+                lx, ly = rel @ np.array([c, s]), rel @ np.array([-s, c])
+                edge = min(obj.size[0] / 2 - abs(lx), obj.size[1] / 2 - abs(ly))
+            else:
+                edge = obj.size[0] - float(np.linalg.norm(rel))
+            if edge >= cup_radius:
+                out[k] = max(0.0, float(-z[2]))
+                break
+    return out
