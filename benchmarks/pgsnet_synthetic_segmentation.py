@@ -52,6 +52,7 @@ def main(argv=None) -> dict:
     ap.add_argument("--lr", type=float, default=1e-3)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS)
+    ap.add_argument("--keep", type=Path, default=None, help="copy the trained model directory here")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     ncfg = load_config().network
@@ -77,6 +78,8 @@ def main(argv=None) -> dict:
             per_scene.append(overlap_prf(props.instance_map, sample["instance"]))
         args.out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(run / "loss_segmentation.png", args.out.with_suffix(".png"))
+        if args.keep is not None:
+            shutil.copytree(run, args.keep, dirs_exist_ok=True)
     overall = summarize_overlap(per_scene)
     result = {
         "what": __doc__.splitlines()[0],

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.ndimage import binary_dilation
 from scipy.spatial import cKDTree
 
 from executive.config import NetworkConfig
@@ -99,7 +100,7 @@ class LearnedScorer:
     """The learned PGS scorer. ``models``: a LoadedModels or a model directory; inference settings from
     ``inference_cfg`` (an InferenceConfig; default: the prehensile model's own network config)."""
 
-    match_dist_m = 0.01  # [m] a point takes a labelled pixel's instance only within this distance of its point
+    match_dist_m = 0.015  # [m] a point takes a labelled pixel's instance only within this distance of its point
 
     def __init__(self, models: LoadedModels | str | Path, inference_cfg=None, device: str = "cpu"):
         self.models = models if isinstance(models, LoadedModels) else load_models(models, device)
@@ -154,23 +155,28 @@ class LearnedScorer:
             lab, _ = cluster_centres(votes, ms.bandwidth_m, ms.kernel, ms.max_iters, ms.num_seeds, ms.min_instance_pixels)
             labels_low[obj] = lab
         t2 = time.perf_counter()
-        # back to the input resolution: a pixel takes the label of its low-resolution pixel (the one of
-        # its stride x stride block that the network saw) if their points are within match_dist_m
+        # back to the input resolution: pixels in and around the predicted objects' blocks take the label
+        # of the nearest point the network saw (objects or table), within match_dist_m; no bleeding
+        # across depth edges, and the side faces between two sampled rows are recovered
         xyz_full = np.nan_to_num(np.asarray(xyz_world, dtype=np.float32))
         H, W = xyz_full.shape[:2]
         rows = np.minimum(np.arange(H) // s, h - 1)
         cols = np.minimum(np.arange(W) // s, w - 1)
-        full = labels_low[rows[:, None], cols[None, :]].astype(np.int32)
-        r, c = np.nonzero(full)
-        if len(r):
-            src = xyz_low[rows[r], cols[c]]
-            bad = np.linalg.norm(xyz_full[r, c] - src, axis=1) > self.match_dist_m
-            bad |= ~np.isfinite(np.asarray(xyz_world)[r, c]).all(axis=1)
+        full = np.zeros((H, W), dtype=np.int32)
+        if obj.any() and labels_low.any():
+            near_obj = binary_dilation(labels_low > 0, iterations=1)
+            cand = near_obj[rows[:, None], cols[None, :]]
+            cand &= np.isfinite(np.asarray(xyz_world)).all(axis=-1) & (np.abs(xyz_full).sum(axis=-1) > 0)
             if valid is not None:
-                bad |= ~np.asarray(valid, dtype=bool)[r, c]
-            full[r[bad], c[bad]] = 0
+                cand &= np.asarray(valid, dtype=bool)
+            r, c = np.nonzero(cand)
+            d, i = cKDTree(xyz_low[ok]).query(xyz_full[r, c], k=1)
+            lab = labels_low[ok][i]
+            full[r, c] = np.where(d <= self.match_dist_m, lab, 0)
+        t3 = time.perf_counter()
         return {"instance_map": full, "instance_map_low": np.where(ok, labels_low, -1), "xyz_low": xyz_low,
-                "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1)}}
+                "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1),
+                               "label_transfer": 1e3 * (t3 - t2)}}
 
     def instances_of_cloud(self, cloud: np.ndarray, seg: dict, cloud_pixel: np.ndarray | None) -> tuple[dict, ...]:
         """Instances as (id, centroid [m], cloud point indices): by ``cloud_pixel`` in the instance map
