@@ -101,8 +101,10 @@ network:
   train_segmentation:
     {lr: 0.0001, lr_decay: 0.1, plateau_patience: 3, min_lr: 1.0e-7, weight_decay: 0.0, batch_size: 8,
      iterations: 30000, val_fraction: 0.1, checkpoint_every: 1000, num_workers: 2, augment: false}
+  # proposals: positivity >= threshold (focal-loss probabilities run low: RetinaNet's 0.05), ranked by
+  # positivity x predicted quality, greedy pose NMS (1 cm, 30 deg), at most max_* kept
   inference:
-    {grasp_threshold: 0.5, suction_threshold: 0.5, max_grasps: 100, max_suctions: 100,
+    {grasp_threshold: 0.05, suction_threshold: 0.05, max_grasps: 100, max_suctions: 100,
      nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 2}
   device: cpu                      # cpu | cuda
 # --- end network ---

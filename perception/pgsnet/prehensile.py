@@ -3,7 +3,9 @@
 Per point, the grasp head predicts a positivity logit, a score logit and, for each of x, y, z, width,
 theta1, theta2, theta3, ``n`` bin logits and ``n`` residuals (one per bin); the suction head the same
 for theta1..3 (the suction centre is the point itself). :func:`decode_grasps` / :func:`decode_suctions`
-turn the outputs into TCP poses in the world frame with the conventions of :mod:`.bins`.
+turn the outputs into TCP poses in the world frame with the conventions of :mod:`.bins`, ranked by
+the confidence positivity x predicted quality (focal-loss probabilities are not calibrated: like
+RetinaNet, candidates need only a low positivity, 0.05 by default).
 """
 
 from __future__ import annotations
@@ -88,58 +90,63 @@ def _argmax_decode(coders, head: dict, rows: torch.Tensor) -> np.ndarray:
 
 @dataclass(frozen=True)
 class GraspPredictions:
-    """Decoded grasps: TCP poses T_world_tcp (G, 4, 4), opening widths (G,) [m], scores (G,) in [0, 1],
-    positivity probabilities (G,) and the index of the cloud point that proposed each (G,)."""
+    """Decoded grasps: TCP poses T_world_tcp (G, 4, 4), opening widths (G,) [m], scores (G,) in [0, 1]
+    (the confidence positivity x predicted quality, what proposals are ranked by), the positivity
+    probabilities and predicted qualities (G,), and the index of the cloud point that proposed each (G,)."""
 
     poses: np.ndarray
     widths: np.ndarray
     scores: np.ndarray
     probs: np.ndarray
+    quality: np.ndarray
     point_idx: np.ndarray
 
 
 @dataclass(frozen=True)
 class SuctionPredictions:
-    """Decoded suctions: TCP poses T_world_tcp (S, 4, 4) at the cup-face centre, scores, probs, point indices."""
+    """Decoded suctions: TCP poses T_world_tcp (S, 4, 4) at the cup-face centre, scores (positivity x
+    quality), positivity probabilities, predicted qualities, point indices."""
 
     poses: np.ndarray
     scores: np.ndarray
     probs: np.ndarray
+    quality: np.ndarray
     point_idx: np.ndarray
 
 
 def _select(head: dict, threshold: float, max_rows: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Rows with positivity >= threshold, the best ``max_rows`` by confidence = positivity x quality."""
     prob = torch.sigmoid(head["logit"])
-    score = torch.sigmoid(head["score_logit"])
+    quality = torch.sigmoid(head["score_logit"])
     rows = torch.nonzero(prob >= threshold).squeeze(1)
-    if len(rows) > max_rows:  # keep the best-scored candidates before decoding (NMS thins them later)
-        rows = rows[torch.topk(score[rows], max_rows).indices]
-    return rows, prob[rows], score[rows]
+    if len(rows) > max_rows:  # keep the most confident candidates before decoding (NMS thins them later)
+        rows = rows[torch.topk((prob * quality)[rows], max_rows).indices]
+    return rows, prob[rows], quality[rows]
 
 
 def decode_grasps(out: dict, points: np.ndarray, coding: PrehensileCoding, threshold: float,
                   max_candidates: int = 4096) -> GraspPredictions:
     """Grasps of one cloud (N points, network rows in cloud order) with positivity >= ``threshold``."""
     head = out["grasp"]
-    rows, prob, score = _select(head, threshold, max_candidates)
+    rows, prob, quality = _select(head, threshold, max_candidates)
     idx = rows.cpu().numpy()
     vals = _argmax_decode(coding.grasp, head, rows) if len(idx) else np.zeros((0, 7))
     centers = np.asarray(points, dtype=np.float64)[idx] + vals[:, 0:3]
     poses = pose_from_params(centers, vals[:, 4:7])
-    return GraspPredictions(poses, vals[:, 3].copy(), score.detach().cpu().numpy().astype(np.float64),
-                            prob.detach().cpu().numpy().astype(np.float64), idx)
+    p, q = prob.cpu().numpy().astype(np.float64), quality.cpu().numpy().astype(np.float64)
+    return GraspPredictions(poses, vals[:, 3].copy(), p * q, p, q, idx)
 
 
 def decode_suctions(out: dict, points: np.ndarray, coding: PrehensileCoding, threshold: float,
                     max_candidates: int = 4096) -> SuctionPredictions:
     """Suctions of one cloud at the proposing points, positivity >= ``threshold``."""
     head = out["suction"]
-    rows, prob, score = _select(head, threshold, max_candidates)
+    rows, prob, quality = _select(head, threshold, max_candidates)
     idx = rows.cpu().numpy()
     vals = _argmax_decode(coding.suction, head, rows) if len(idx) else np.zeros((0, 3))
     poses = pose_from_params(np.asarray(points, dtype=np.float64)[idx], vals)
-    return SuctionPredictions(poses, score.detach().cpu().numpy().astype(np.float64),
-                              prob.detach().cpu().numpy().astype(np.float64), idx)
+    p, q = prob.cpu().numpy().astype(np.float64), quality.cpu().numpy().astype(np.float64)
+    return SuctionPredictions(poses, p * q, p, q, idx)
 
 
 def pose_nms(poses: np.ndarray, scores: np.ndarray, distance_m: float, angle_rad: float,

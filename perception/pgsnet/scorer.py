@@ -66,9 +66,9 @@ class LearnedProposals:
 
     grasp_poses: np.ndarray  # (G, 4, 4)
     grasp_widths: np.ndarray  # (G,) [m]
-    grasp_scores: np.ndarray  # (G,) in [0, 1], best first
+    grasp_scores: np.ndarray  # (G,) in [0, 1]: positivity x predicted quality, best first
     suction_poses: np.ndarray  # (S, 4, 4)
-    suction_scores: np.ndarray  # (S,) in [0, 1], best first
+    suction_scores: np.ndarray  # (S,) in [0, 1]: positivity x predicted quality, best first
     instances: tuple[dict, ...]  # {"id": int, "centroid": (3,) [m], "points": (k,) cloud indices}
     instance_map: np.ndarray | None  # (H, W) int32, 0 = no object, else the instance id
     timings_ms: dict
