@@ -18,6 +18,7 @@ benchmarks/results/pgsnet_synthetic_prehensile.json (and the loss curve next to 
 from __future__ import annotations
 
 import argparse
+import csv
 import dataclasses
 import json
 import math
@@ -51,14 +52,16 @@ def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--train-scenes", type=int, default=64)
     ap.add_argument("--test-scenes", type=int, default=16)
-    ap.add_argument("--iterations", type=int, default=600)
+    ap.add_argument("--iterations", type=int, default=800)
+    ap.add_argument("--patience", type=int, default=15, help="plateau patience [epochs] of the lr schedule")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS)
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     tiny = synthetic.tiny_network_config(load_config().network)
+    # epochs are ~7 iterations here: a patience of 3 epochs would cut the lr 10x every ~20 iterations
     tcfg = dataclasses.replace(tiny.train_prehensile, iterations=args.iterations, num_workers=0, val_fraction=0.15,
-                               checkpoint_every=200)
+                               checkpoint_every=200, plateau_patience=args.patience)
     tiny = dataclasses.replace(tiny, train_prehensile=tcfg)
     rng = np.random.default_rng(args.seed)
     tables = {m: {"grasp": [], "suction": []} for m in ("learned", "random", "labels")}
@@ -87,12 +90,16 @@ def main(argv=None) -> dict:
             tables["labels"]["suction"].append(suction_ap_table(lab.suction_score[s], synthetic.suction_quality(sc, lab.suction_pose[s])))
         args.out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(run / "loss_prehensile.png", args.out.with_suffix(".png"))
+        with open(run / "metrics_prehensile.csv") as f:
+            lrs = [(int(r["step"]), float(r["lr"])) for r in csv.DictReader(f)]
+        lr_changes = [lrs[0]] + [b for a, b in zip(lrs, lrs[1:]) if b[1] != a[1]]
     result = {
         "what": __doc__.splitlines()[0],
         "grasp_AP": {m: summarize_grasp_tables(t["grasp"]) for m, t in tables.items()},
         "suction_AP": {m: summarize_suction_tables(t["suction"]) for m, t in tables.items()},
         "learned_proposals_per_scene": {k: float(np.mean(v)) for k, v in counts.items()},
-        "train": {**summary, "lr": tcfg.lr, "batch_size": tcfg.batch_size, "wall_s": round(train_s, 1)},
+        "train": {**summary, "lr": tcfg.lr, "lr_schedule_step_lr": lr_changes, "plateau_patience_epochs": tcfg.plateau_patience,
+                  "batch_size": tcfg.batch_size, "wall_s": round(train_s, 1)},
         "data": {"train_scenes": args.train_scenes, "test_scenes": args.test_scenes, "seed": args.seed},
         "note": ("tiny network, synthetic boxes/cylinders, analytic checks that ignore collisions with other objects; "
                  "AP as fractions (x100 for the papers' numbers); a CPU machine shared with other developers"),
