@@ -53,6 +53,8 @@ def main(argv=None) -> dict:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=RESULTS)
     ap.add_argument("--keep", type=Path, default=None, help="copy the trained model directory here")
+    ap.add_argument("--model", type=Path, default=None,
+                    help="evaluate this trained model directory (from --keep) on the same test scenes instead of training")
     args = ap.parse_args(argv)
     torch.set_num_threads(2)
     ncfg = load_config().network
@@ -64,13 +66,22 @@ def main(argv=None) -> dict:
         data, run = Path(tmp) / "train", Path(tmp) / "run"
         t = time.perf_counter()
         for i in range(args.train_scenes):
-            write_sample(data / f"scene_{i:04d}.npz", make_scene(rng)[0])
+            sample = make_scene(rng)[0]  # drawn either way: the test scenes come next from the same generator
+            if args.model is None:
+                write_sample(data / f"scene_{i:04d}.npz", sample)
         test = [make_scene(rng) for _ in range(args.test_scenes)]
         data_s = time.perf_counter() - t
         t = time.perf_counter()
-        summary = train_segmentation(data, run, ncfg, device="cpu", seed=args.seed, progress=False)
+        if args.model is None:
+            summary = train_segmentation(data, run, ncfg, device="cpu", seed=args.seed, progress=False)
+        else:
+            shutil.copytree(args.model, run)
         train_s = time.perf_counter() - t
-        scorer = LearnedScorer(load_models(run, require=("segmentation",)))
+        models = load_models(run, require=("segmentation",))
+        if args.model is not None:
+            summary = {k: v for k, v in models.info["segmentation"].items() if k not in ("data",)}
+            train_s = None  # trained earlier (--keep), not timed here
+        scorer = LearnedScorer(models)
         per_scene = []
         for sample, sc in test:
             props = scorer.score({"cloud": sc.cloud, "xyz_world": sc.xyz_world, "valid": sc.valid,
@@ -87,7 +98,8 @@ def main(argv=None) -> dict:
         "objects_detected_075": float(np.sum([r["detected_075"] for r in per_scene])),
         "objects_gt": float(np.sum([r["gt"] for r in per_scene])),
         "per_scene": per_scene,
-        "train": {**summary, "lr": args.lr, "batch_size": tcfg.batch_size, "wall_s": round(train_s, 1)},
+        "train": {**summary, "lr": args.lr, "batch_size": tcfg.batch_size,
+                  "wall_s": None if train_s is None else round(train_s, 1)},
         "data": {"train_scenes": args.train_scenes, "test_scenes": args.test_scenes, "seed": args.seed,
                  "render_s": round(data_s, 1)},
         "note": "synthetic boxes/cylinders, no sensor noise; a short CPU run on a machine shared with other developers",

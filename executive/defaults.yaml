@@ -105,6 +105,8 @@ network:
   # positivity x predicted quality, greedy pose NMS (1 cm, 30 deg), at most max_* kept
   inference:
     {grasp_threshold: 0.05, suction_threshold: 0.05, max_grasps: 100, max_suctions: 100,
-     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 2}
+     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 1}
+  # num_threads 1: on the shared 2-core machine 2 torch threads ran 0.3 s idle but 3-5 s under a load of
+  # 4 (threads spinning against each other), 1 thread 0.5-0.7 s (benchmarks/pgsnet_inference.py)
   device: cpu                      # cpu | cuda
 # --- end network ---

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import binary_dilation, maximum_filter, minimum_filter
 from scipy.spatial import cKDTree
 
 from executive.config import NetworkConfig
@@ -158,21 +158,86 @@ class LearnedScorer:
         # back to the input resolution: pixels in and around the predicted objects' blocks take the label
         # of the nearest point the network saw (objects or table), within match_dist_m; no bleeding
         # across depth edges, and the side faces between two sampled rows are recovered
+        xyz_full = np.asarray(xyz_world, dtype=np.float32)
+        H, W = xyz_full.shape[:2]
+        full = np.zeros((H, W), dtype=np.int32)
+        if obj.any() and labels_low.any():
+            lab_ok = np.where(ok, labels_low, -1)
+            near_obj = binary_dilation(labels_low > 0, iterations=1)
+            # blocks whose 3 x 3 neighbourhood is one object: their pixels are that object; the others
+            # (object borders, depth edges) take the nearest seen point's label
+            uniform = (maximum_filter(lab_ok, size=3) == minimum_filter(lab_ok, size=3)) & (labels_low > 0)
+
+            def up(a):  # block image -> pixels
+                return np.repeat(np.repeat(a, s, axis=0), s, axis=1)[:H, :W]
+
+            def usable(r, c):
+                p = xyz_full[r, c]
+                good = np.isfinite(p).all(axis=1) & (np.abs(p).sum(axis=1) > 0)
+                if valid is not None:
+                    good &= np.asarray(valid, dtype=bool)[r, c]
+                return good
+
+            r, c = np.nonzero(up(uniform))
+            g = usable(r, c)
+            full[r[g], c[g]] = labels_low[r[g] // s, c[g] // s]
+            r, c = np.nonzero(up(near_obj & ~uniform))
+            g = usable(r, c)
+            r, c = r[g], c[g]
+            if len(r):
+                d, i = cKDTree(xyz_low[ok]).query(xyz_full[r, c], k=1)
+                full[r, c] = np.where(d <= self.match_dist_m, labels_low[ok][i], 0)
+        t3 = time.perf_counter()
+        return {"grasp_poses": g.poses[gk], "grasp_widths": g.widths[gk], "grasp_scores": g.scores[gk],
+                "suction_poses": s.poses[sk], "suction_scores": s.scores[sk],
+                "timings_ms": {"plan": 1e3 * (t1 - t0), "prehensile_net": 1e3 * (t2 - t1), "decode": 1e3 * (t3 - t2)}}
+
+    # -- segmentation -------------------------------------------------------------------------
+    @torch.inference_mode()
+    def segment(self, xyz_world: np.ndarray, valid: np.ndarray | None = None) -> dict:
+        """Instance map (H, W) int32 at the input resolution, from the U-Net and mean shift."""
+        m, ncfg = self.models.segmentation, self.models.segmentation_cfg
+        scfg, ms = ncfg.segmentation, ncfg.meanshift
+        t0 = time.perf_counter()
+        x, ok, _ = prepare_xyz(xyz_world, scfg, valid)
+        out = m(torch.from_numpy(x)[None].to(self.device))
+        t1 = time.perf_counter()
+        h, w = ok.shape
+        fg = out["fg_logits"][0, :, :h, :w].argmax(dim=0).cpu().numpy()
+        offsets = out["offsets"][0, :, :h, :w].permute(1, 2, 0).cpu().numpy()
+        s = scfg.input_stride
+        xyz_low = np.nan_to_num(np.asarray(xyz_world, dtype=np.float32)[::s, ::s])
+        obj = (fg == scfg.num_classes - 1) & ok
+        labels_low = np.zeros((h, w), dtype=np.int32)
+        if obj.any():
+            votes = xyz_low[obj] + offsets[obj]
+            lab, _ = cluster_centres(votes, ms.bandwidth_m, ms.kernel, ms.max_iters, ms.num_seeds, ms.min_instance_pixels)
+            labels_low[obj] = lab
+        t2 = time.perf_counter()
+        # back to the input resolution: pixels in and around the predicted objects' blocks take the label
+        # of the nearest point the network saw (objects or table), within match_dist_m; no bleeding
+        # across depth edges, and the side faces between two sampled rows are recovered
         xyz_full = np.nan_to_num(np.asarray(xyz_world, dtype=np.float32))
         H, W = xyz_full.shape[:2]
         rows = np.minimum(np.arange(H) // s, h - 1)
         cols = np.minimum(np.arange(W) // s, w - 1)
         full = np.zeros((H, W), dtype=np.int32)
         if obj.any() and labels_low.any():
+            lab_ok = np.where(ok, labels_low, -1)
             near_obj = binary_dilation(labels_low > 0, iterations=1)
-            cand = near_obj[rows[:, None], cols[None, :]]
-            cand &= np.isfinite(np.asarray(xyz_world)).all(axis=-1) & (np.abs(xyz_full).sum(axis=-1) > 0)
+            # blocks whose 3 x 3 neighbourhood is one object: their pixels are that object; the others
+            # (object borders, depth edges) take the nearest seen point's label
+            uniform = (maximum_filter(lab_ok, size=3) == minimum_filter(lab_ok, size=3)) & (labels_low > 0)
+            pix_ok = np.isfinite(np.asarray(xyz_world)).all(axis=-1) & (np.abs(xyz_full).sum(axis=-1) > 0)
             if valid is not None:
-                cand &= np.asarray(valid, dtype=bool)
-            r, c = np.nonzero(cand)
-            d, i = cKDTree(xyz_low[ok]).query(xyz_full[r, c], k=1)
-            lab = labels_low[ok][i]
-            full[r, c] = np.where(d <= self.match_dist_m, lab, 0)
+                pix_ok &= np.asarray(valid, dtype=bool)
+            block = (rows[:, None], cols[None, :])
+            inner = uniform[block] & pix_ok
+            full[inner] = labels_low[block][inner]
+            r, c = np.nonzero(near_obj[block] & ~uniform[block] & pix_ok)
+            if len(r):
+                d, i = cKDTree(xyz_low[ok]).query(xyz_full[r, c], k=1)
+                full[r, c] = np.where(d <= self.match_dist_m, labels_low[ok][i], 0)
         t3 = time.perf_counter()
         return {"instance_map": full, "instance_map_low": np.where(ok, labels_low, -1), "xyz_low": xyz_low,
                 "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1),
