@@ -55,6 +55,11 @@ def test_sample_round_trip_and_pose_reconstruction(data_dir):
     z_err = np.abs(np.einsum("ni,ni->n", T[:, :3, 2], lab.grasp_pose[pos][:, :3, 2]) - 1)
     y_dot = np.abs(np.einsum("ni,ni->n", T[:, :3, 1], lab.grasp_pose[pos][:, :3, 1]))
     assert z_err.max() < 1e-5 and y_dot.min() > 1 - 1e-5
+    # suction targets share one yaw (the cup is free about its axis) and keep the labelled approach
+    spos = back["suction_positive"]
+    assert np.all(back["suction_angles"][spos, 2] == 0.0)
+    Ts = pose_from_params(back["points"][spos], back["suction_angles"][spos])
+    np.testing.assert_allclose(Ts[:, :3, 2], lab.suction_pose[spos][:, :3, 2], atol=1e-6)
     # the centre offsets point at the objects' centres
     inst = back["instance"]
     k = inst.max()

@@ -109,15 +109,18 @@ def read_sample(path: str | Path) -> dict:
 
 def sample_from_labels(points, grasp_positive, grasp_pose, grasp_width, grasp_score, suction_positive,
                        suction_pose, suction_score, xyz_image, valid, seg, object_centers,
-                       cloud_pixel=None, symmetric: bool = True) -> dict:
+                       cloud_pixel=None, symmetric: bool = True, suction_yaw: float | None = 0.0) -> dict:
     """A sample dict from pose-level labels.
 
     ``grasp_pose`` / ``suction_pose``: (N, 4, 4) T_world_tcp per point (ignored where not positive);
     ``seg``: (H, W) int (0 background, 1 table, 2.. objects); ``object_centers``: (K, 3) [m] centre of
-    the object with seg value k + 2.
+    the object with seg value k + 2. ``symmetric``: fold grasp theta3 (parallel jaws); ``suction_yaw``:
+    the theta3 [rad] every suction target gets (a cup is free about its axis; None keeps the labels').
     """
     g_ctr, g_ang = params_from_pose(np.asarray(grasp_pose), symmetric=symmetric)
     _, s_ang = params_from_pose(np.asarray(suction_pose))
+    if suction_yaw is not None:
+        s_ang[..., 2] = suction_yaw
     seg = np.asarray(seg)
     xyz = np.where(np.asarray(valid)[..., None], np.nan_to_num(np.asarray(xyz_image, dtype=np.float32)), 0.0)
     inst = np.where(seg >= 2, seg - 1, 0).astype(np.int32)
