@@ -98,7 +98,8 @@ def _get(capture, name, default=None):
 
 class LearnedScorer:
     """The learned PGS scorer. ``models``: a LoadedModels or a model directory; inference settings from
-    ``inference_cfg`` (an InferenceConfig; default: the prehensile model's own network config)."""
+    ``inference_cfg`` (an InferenceConfig; default: the prehensile model's own network config).
+    A positive ``num_threads`` there is applied with ``torch.set_num_threads`` (process-wide)."""
 
     match_dist_m = 0.015  # [m] a point takes a labelled pixel's instance only within this distance of its point
 
