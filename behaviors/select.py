@@ -73,6 +73,16 @@ def top_centres(cloud: np.ndarray, segmentation, depth: float = 0.01) -> dict[in
     return out
 
 
+def top_heights(cloud: np.ndarray, segmentation) -> dict[int, float]:
+    """Per instance, the height [m] of its highest points above the table plane (95th percentile)."""
+    n, c = np.asarray(segmentation.table_normal, float), float(segmentation.table_offset)
+    out = {}
+    for inst in segmentation.instances:
+        pts = cloud[segmentation.labels == inst.id]
+        out[inst.id] = float(np.percentile(pts @ n - c, 95)) if len(pts) else 0.0
+    return out
+
+
 def held_box(points: np.ndarray, T_world_tcp: np.ndarray, arm: str) -> AttachedObject:
     """The held object's collision box in the TCP frame, from its cloud points (the unseen underside
     is filled down to the table)."""
@@ -101,6 +111,7 @@ class SelectPrehensile(JobLeaf):
         tracked = perc.tracked
         candidates = []  # (rank, reachable, kind, arm, index)
         centroids = top_centres(perc.capture.cloud, perc.segmentation)
+        tops = top_heights(perc.capture.cloud, perc.segmentation)
         sigma = m.cfg.mission.centre_sigma
         for arm, tool in m.tools.items():
             if not m.method.allows(tool.kind):
@@ -119,6 +130,8 @@ class SelectPrehensile(JobLeaf):
                 # Wrench resistance: a tool far from the object's centre lets it tip out of the grip.
                 d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centroids[inst][:2])) if inst in centroids else 0.0
                 rank = float(p.score[i]) / max(best, 1e-9) * float(np.exp(-0.5 * (d / sigma) ** 2))
+                # Top of the pile first: what lies on another object comes off before what it pins down.
+                rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1
                 # An object that slipped or did not seal with this tool before: prefer the other tool.
                 rank *= 0.5 ** obj.failed_kinds.get(kind, 0)
                 candidates.append((rank, bool(reach[i]), kind, arm, int(i)))
