@@ -1185,6 +1185,7 @@ class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
     approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
+    ik_time_budget_ms: float  # [ms] IK budget of the mission's plans (at least planning.ik's)
     lift_height: float  # [m] straight lift after the tool engaged
     carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
@@ -1217,6 +1218,7 @@ class MissionConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
         _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
+        _check(0.1 <= self.ik_time_budget_ms <= 10000.0, "ik_time_budget_ms", f"must be in [0.1, 10000] ms, got {self.ik_time_budget_ms}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
         _check(0.0 <= self.height_preference <= 10.0, "height_preference", f"must be in [0, 10], got {self.height_preference}")

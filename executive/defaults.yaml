@@ -234,6 +234,7 @@ proposals:
 # --- mission ---
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
+  ik_time_budget_ms: 25.0          # [ms] IK budget of the mission's plans (planning.ik.time_budget_ms if larger)
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes

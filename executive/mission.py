@@ -16,6 +16,7 @@ The simulator's ground truth (which object moved where) is read for the event lo
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -109,7 +110,10 @@ class Mission:
         self.world = build_scene_world(cfg, scene, self.rng)
         self.backend = make_backend(cfg.robot.backend, self.world, cfg)
         self.robot = RobotModel(self.world.desc)
-        self.planner = MotionPlanner(cfg, self.robot)
+        # The mission's IK may take longer than the planning benchmark's budget: a decision should not
+        # fail because the computer was busy.
+        ik = dataclasses.replace(cfg.planning.ik, time_budget_ms=max(cfg.planning.ik.time_budget_ms, cfg.mission.ik_time_budget_ms))
+        self.planner = MotionPlanner(dataclasses.replace(cfg, planning=dataclasses.replace(cfg.planning, ik=ik)), self.robot)
         self.reach = Reachability.load_or_build(self.robot, cfg)
         self.scorer = make_scorer(scorer, cfg, model_dir)
         self.scorer_name = scorer
