@@ -12,4 +12,5 @@ MODULES = [
     "propose",
     "plan",
     "mission",
+    "bench",
 ]
