@@ -9,7 +9,10 @@ STAMP   := $(VENV)/.pgs-installed
 OUT     ?= out/demo
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test bench clean
+BENCH_OUT  ?= benchmarks/results/clearing
+BENCH_ARGS ?= --workers 2 --profile
+
+.PHONY: install demo test bench bench-reach clean
 
 install: $(STAMP)
 
@@ -26,7 +29,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(PY) -m pytest
 
+# The clearing benchmark (pgs bench): all methods x 14/17/20 objects x 3 repeats, MuJoCo backend.
+# It resumes a sweep already in $(BENCH_OUT) (only missing runs run); for a fresh one:
+# make bench BENCH_OUT=out/bench
 bench: $(STAMP)
+	$(PGS) bench $(BENCH_ARGS) --out $(BENCH_OUT)
+
+bench-reach: $(STAMP)
 	$(PY) benchmarks/reach_analysis.py
 
 clean:

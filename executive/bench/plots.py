@@ -48,10 +48,11 @@ def plot_rates(records: list[dict], out_dir: str | Path) -> Path:
         ax.set_ylim(0, 105)
         ax.grid(axis="y", alpha=0.3)
     axes[0].set_ylabel("% (mean ± std over runs; dots: runs)")
-    axes[1].legend(loc="lower right", fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=max(len(groups), 1), fontsize=9, frameon=False)
     backends = ", ".join(sorted({r["backend"] for r in records}))
     fig.suptitle(f"Clearing benchmark, {len(records)} runs ({backends} backend)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
