@@ -205,3 +205,12 @@ def test_table_aggregates_means_and_spreads_per_method_and_object_count():
     assert "| PGS (tri-mode) | Yes | Yes | Yes | 87.5 ± 17.7 | 87.5 ± 17.7 | 360 ± 0 |" in text
     assert "## 4 objects (prehensile-attempt budget 9)" in text and "## 6 objects" in text
     assert Stat.of([None, 2.0]).n == 1 and Stat.of([]) is None
+
+
+def test_ray_tasks_give_the_same_results(serial_sweep, config_file, tmp_path):
+    pytest.importorskip("ray")  # optional: pip install 'pgs[ray]'
+    out = tmp_path / "ray"
+    assert main(bench_args(out, config_file, "--ray", "auto")) == 0
+    assert [deterministic_view(r) for r in load_results(out / "results.jsonl")] == \
+        [deterministic_view(r) for r in load_results(serial_sweep / "results.jsonl")]
+    assert json.loads((out / "bench.json").read_text())["sessions"][-1]["executor"] == "ray"

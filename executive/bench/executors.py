@@ -8,7 +8,7 @@ depend on the executor or the number of workers (the wall-clock fields aside, se
 - :class:`SerialExecutor` (``--workers 1``): runs one after the other in this process.
 - :class:`PoolExecutor` (``--workers K``): K worker processes started with ``spawn`` (a fresh
   interpreter each: no forked OpenGL or thread state); :func:`executive.bench.worker.init_worker`
-  sets ``MUJOCO_GL=egl`` and one BLAS thread before anything imports MuJoCo.
+  sets ``MUJOCO_GL=egl`` before anything imports MuJoCo.
 - :class:`RayExecutor` (``--ray ADDRESS``): one Ray task (1 CPU) per run on the cluster at ADDRESS;
   ``--ray auto`` starts a local Ray instance (or joins the one ``RAY_ADDRESS`` names). Ray is an
   optional dependency (``pip install 'pgs[ray]'``), imported only here; the cluster's nodes need

@@ -1,8 +1,7 @@
 """One benchmark run in a worker: build the config, the scene and a :class:`executive.mission.Mission`, run it.
 
 This module imports nothing heavy at the top: :func:`init_worker` must set the process environment
-(``MUJOCO_GL=egl`` for headless rendering, one BLAS/OpenMP thread per worker) before MuJoCo, NumPy or
-torch are imported in a freshly spawned worker process.
+(``MUJOCO_GL=egl`` for headless rendering) before MuJoCo is imported in a freshly spawned worker process.
 """
 
 from __future__ import annotations
@@ -14,11 +13,10 @@ import traceback
 from collections import Counter
 
 #: Environment of a pooled worker, set before anything heavy is imported (values already set win).
+#: Thread counts (OMP_NUM_THREADS and the like) are left as they are, so that a pooled run computes
+#: with the same numerical libraries' settings as ``pgs clear`` of its seed or a ``--workers 1`` sweep.
 WORKER_ENV = {
     "MUJOCO_GL": "egl",  # headless OpenGL for the depth sensor's renderer
-    "OMP_NUM_THREADS": "1",  # one core per run: parallelism comes from the pool, not from threads
-    "OPENBLAS_NUM_THREADS": "1",
-    "MKL_NUM_THREADS": "1",
 }
 
 

@@ -97,7 +97,8 @@ def cmd_bench(args) -> int:
         return 130
     print(f"{report.finished} runs finished in {report.elapsed_s:.0f} s, {report.skipped} skipped (already recorded), "
           f"{len(report.failed)} failed")
-    _report(out, args.profile)
+    if (out / RESULTS_FILE).is_file():
+        _report(out, args.profile)
     if report.failed:
         key, error = report.failed[0]
         raise CommandFailed(f"bench: {len(report.failed)} of {report.planned} runs failed (first: {key}: {error}); "
