@@ -25,7 +25,7 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 from executive.bench.sweep import BenchError, RunSpec
-from executive.bench.worker import WORKER_ENV, init_worker, safe_run
+from executive.bench.worker import WORKER_ENV, init_pool_worker, init_worker, safe_run
 
 #: The Ray release the optional extra pins (pyproject.toml ``[project.optional-dependencies] ray``).
 RAY_REQUIREMENT = "ray==2.61.0"
@@ -70,8 +70,9 @@ class PoolExecutor:
         if pool is None:
             return
         if exc_type is not None:  # interrupted: drop queued runs, stop the running ones now
+            procs = list((getattr(pool, "_processes", None) or {}).values())  # no public API before Python 3.14
             pool.shutdown(wait=False, cancel_futures=True)
-            for proc in list(getattr(pool, "_processes", {}).values()):  # no public API before Python 3.14
+            for proc in procs:
                 proc.terminate()
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -79,7 +80,7 @@ class PoolExecutor:
         if not runs:
             return
         self._pool = ProcessPoolExecutor(max_workers=min(self.workers, len(runs)),
-                                         mp_context=multiprocessing.get_context("spawn"), initializer=init_worker)
+                                         mp_context=multiprocessing.get_context("spawn"), initializer=init_pool_worker)
         # Spawned children inherit the environment at their start (during the submits, Python >= 3.9
         # starts them on demand) and read it before importing the parent's main module.
         with _environment(WORKER_ENV):

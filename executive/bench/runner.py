@@ -11,8 +11,8 @@ from pathlib import Path
 
 from executive.bench.plots import plot_rates
 from executive.bench.profile import write_profile
-from executive.bench.results import (RUNS_DIR, ResultsFile, append_error, code_version, load_results, machine_info,
-                                     read_manifest, write_manifest, RESULTS_FILE)
+from executive.bench.results import (RESULTS_FILE, RUNS_DIR, ResultsFile, append_error, code_version, load_results,
+                                     machine_info, read_manifest, write_manifest)
 from executive.bench.sweep import BenchSpec
 from executive.bench.table import write_table
 

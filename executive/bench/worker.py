@@ -21,9 +21,18 @@ WORKER_ENV = {
 
 
 def init_worker() -> None:
-    """Process-pool initializer (and the first thing a Ray task does)."""
+    """The first thing a worker does: set :data:`WORKER_ENV`."""
     for k, v in WORKER_ENV.items():
         os.environ.setdefault(k, v)
+
+
+def init_pool_worker() -> None:
+    """Process-pool initializer: :func:`init_worker`, and Ctrl-C (SIGINT to the terminal's process group)
+    is left to the parent, which stops the pool's workers itself."""
+    import signal
+
+    init_worker()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def run_one(run) -> dict:
