@@ -231,7 +231,8 @@ class CollisionConfig:
 
     octree_resolution: float  # [m] leaf size of the scene octree built from the point cloud
     table_clearance: float  # [m] cloud points below this height belong to the table box, not the octree
-    padding: float  # [m] security margin between the robot and the table, bins and scene
+    padding: float  # [m] security margin between the robot and the bins and scene
+    table_padding: float  # [m] security margin between the robot and the table top
     robot_filter_margin: float  # [m] cloud points this close to the robot's own shapes are dropped
     allow_radius: float  # [m] horizontal radius around the target left out for the tool near the end of an approach
     allow_distance: float  # [m] last part of an approach during which that neighbourhood is allowed
@@ -241,6 +242,7 @@ class CollisionConfig:
         _check(0.002 <= self.octree_resolution <= 0.05, "octree_resolution", f"must be in [0.002, 0.05] m, got {self.octree_resolution}")
         _check(0.0 <= self.table_clearance <= 0.03, "table_clearance", f"must be in [0, 0.03] m, got {self.table_clearance}")
         _check(0.0 <= self.padding <= 0.05, "padding", f"must be in [0, 0.05] m, got {self.padding}")
+        _check(0.0 <= self.table_padding <= 0.05, "table_padding", f"must be in [0, 0.05] m, got {self.table_padding}")
         _check(0.0 <= self.robot_filter_margin <= 0.05, "robot_filter_margin", f"must be in [0, 0.05] m, got {self.robot_filter_margin}")
         _check(0.0 <= self.allow_radius <= 0.2, "allow_radius", f"must be in [0, 0.2] m, got {self.allow_radius}")
         _check(0.0 <= self.allow_distance <= 0.2, "allow_distance", f"must be in [0, 0.2] m, got {self.allow_distance}")
@@ -335,6 +337,226 @@ class PlanningConfig:
     timing: TimingConfig
 
 
+# --- network ---
+FpsMethod = Literal["bucket_kdline", "bucket_kdtree", "npdu_kdtree", "vanilla"]
+KernelName = Literal["gaussian", "flat"]
+DeviceName = Literal["cpu", "cuda"]
+
+
+@dataclass(frozen=True)
+class BinsConfig:
+    """Bin classification + residual regression of the PGS prehensile parameters (the paper, Sec. III-A).
+
+    Grasp centre offsets x, y, z [m] from the interest point are binned over [-center_range_m,
+    center_range_m]; the width [m] over ``width_range_m``; azimuth theta1 over [0, 2 pi), elevation
+    theta2 over [0, pi/2], in-plane rotation theta3 over [-pi, pi) [rad]. ``grasp_symmetric``: a
+    parallel-jaw grasp equals itself turned by pi about its approach axis, so grasp targets are folded
+    to theta3 in [-pi/2, pi/2) (bins still span the paper's [-pi, pi)).
+    """
+
+    center_range_m: float  # [m] half range of the grasp-centre offset bins, per axis
+    center_bins: int
+    width_range_m: tuple[float, float]  # [m] grasp opening width range
+    width_bins: int
+    theta1_bins: int  # azimuth, over [0, 2 pi)
+    theta2_bins: int  # elevation, over [0, pi/2]
+    theta3_bins: int  # in-plane rotation, over [-pi, pi)
+    grasp_symmetric: bool
+
+    def __post_init__(self):
+        _check(0.005 <= self.center_range_m <= 0.2, "center_range_m", f"must be in [0.005, 0.2] m, got {self.center_range_m}")
+        _check(len(self.width_range_m) == 2 and 0.0 <= self.width_range_m[0] < self.width_range_m[1] <= 0.3,
+               "width_range_m", f"needs [min, max] with 0 <= min < max <= 0.3 m, got {list(self.width_range_m)}")
+        for name in ("center_bins", "width_bins", "theta1_bins", "theta2_bins", "theta3_bins"):
+            v = getattr(self, name)
+            _check(1 <= v <= 72, name, f"must be in [1, 72], got {v}")
+
+
+@dataclass(frozen=True)
+class PrehensileNetConfig:
+    """PointNet++ (multi-scale grouping) backbone with a grasp head and a suction head.
+
+    Level l of ``sa_*`` samples ``sa_npoints[l]`` centroids by farthest point sampling and groups, per
+    scale s, at most ``sa_nsamples[l][s]`` neighbours within ``sa_radii_m[l][s]`` [m] through the
+    shared MLP ``sa_mlps[l][s]``; ``fp_mlps[l]`` is the feature-propagation MLP back to level l.
+    """
+
+    num_points: int  # input cloud size
+    sa_npoints: tuple[int, ...]
+    sa_radii_m: tuple[tuple[float, ...], ...]  # [m]
+    sa_nsamples: tuple[tuple[int, ...], ...]
+    sa_mlps: tuple[tuple[tuple[int, ...], ...], ...]
+    fp_mlps: tuple[tuple[int, ...], ...]
+    head_channels: int  # hidden width of each head
+    height_scale_m: float  # [m] the input feature is the point height z / height_scale_m
+    fps: FpsMethod
+    fps_kdline_height: int  # tree height of fpsample's bucket_kdline variant
+
+    def __post_init__(self):
+        n = len(self.sa_npoints)
+        _check(n >= 1, "sa_npoints", "needs at least one set-abstraction level")
+        _check(64 <= self.num_points <= 200000, "num_points", f"must be in [64, 200000], got {self.num_points}")
+        prev = self.num_points
+        for i, m in enumerate(self.sa_npoints):
+            _check(1 <= m <= prev, "sa_npoints", f"level {i} samples {m} of {prev} points; each level needs 1..previous level's count")
+            prev = m
+        for name in ("sa_radii_m", "sa_nsamples", "sa_mlps"):
+            _check(len(getattr(self, name)) == n, name, f"needs one entry per level ({n}), got {len(getattr(self, name))}")
+        for i in range(n):
+            k = len(self.sa_radii_m[i])
+            _check(k >= 1 and len(self.sa_nsamples[i]) == k and len(self.sa_mlps[i]) == k, "sa_radii_m",
+                   f"level {i}: radii, nsamples and mlps need the same number of scales (>= 1)")
+            _check(all(0.0 < r <= 2.0 for r in self.sa_radii_m[i]), "sa_radii_m", f"level {i}: radii must be in (0, 2] m")
+            _check(all(1 <= s <= 256 for s in self.sa_nsamples[i]), "sa_nsamples", f"level {i}: nsamples must be in [1, 256]")
+            _check(all(len(m) >= 1 and all(c >= 1 for c in m) for m in self.sa_mlps[i]), "sa_mlps", f"level {i}: each MLP needs >= 1 positive width")
+        _check(len(self.fp_mlps) == n and all(len(m) >= 1 and all(c >= 1 for c in m) for m in self.fp_mlps), "fp_mlps",
+               f"needs {n} MLPs (one per level) of positive widths")
+        _check(1 <= self.head_channels <= 1024, "head_channels", f"must be in [1, 1024], got {self.head_channels}")
+        _check(0.001 <= self.height_scale_m <= 10.0, "height_scale_m", f"must be in [0.001, 10] m, got {self.height_scale_m}")
+        _check(1 <= self.fps_kdline_height <= 16, "fps_kdline_height", f"must be in [1, 16], got {self.fps_kdline_height}")
+
+
+@dataclass(frozen=True)
+class SegmentationNetConfig:
+    """The improved U-Net on the organized XYZ image (GroupNorm + ReLU, dilations, ESP modules).
+
+    The H x W x 3 world XYZ image is subsampled by ``input_stride`` (every stride-th pixel, so depth
+    edges are not blurred) and zero-padded to a multiple of 16; x and y are centred on the mean of the
+    valid pixels, and all three are divided by ``xyz_scale_m``.
+    """
+
+    input_stride: int
+    channels: tuple[int, int, int, int, int]  # per U-Net level, the last is the bottleneck
+    groups: int  # GroupNorm groups (divides every channel count)
+    esp_branches: int  # parallel dilated branches in an ESP module (dilations 1, 2, 4, ...)
+    bottleneck_dilation: int  # dilation of the 9th (bottleneck) convolution
+    num_classes: int  # 3: background, table, object (UOIS); 2: background, object
+    xyz_scale_m: float  # [m]
+
+    def __post_init__(self):
+        _check(1 <= self.input_stride <= 16, "input_stride", f"must be in [1, 16], got {self.input_stride}")
+        _check(all(c >= 1 for c in self.channels), "channels", "must be positive")
+        _check(self.groups >= 1 and all(c % self.groups == 0 for c in self.channels), "groups",
+               f"must divide every channel count {list(self.channels)}, got {self.groups}")
+        _check(2 <= self.esp_branches <= 6, "esp_branches", f"must be in [2, 6], got {self.esp_branches}")
+        _check(all(c % self.esp_branches == 0 for c in self.channels[2:]), "esp_branches",
+               f"must divide the channels of the ESP levels 3..5 {list(self.channels[2:])}, got {self.esp_branches}")
+        _check(1 <= self.bottleneck_dilation <= 8, "bottleneck_dilation", f"must be in [1, 8], got {self.bottleneck_dilation}")
+        _check(self.num_classes in (2, 3), "num_classes", f"must be 2 (background, object) or 3 (background, table, object), got {self.num_classes}")
+        _check(0.01 <= self.xyz_scale_m <= 10.0, "xyz_scale_m", f"must be in [0.01, 10] m, got {self.xyz_scale_m}")
+
+
+@dataclass(frozen=True)
+class MeanShiftConfig:
+    """Mean-shift clustering of the predicted object centres (xyz + offset) into instances."""
+
+    bandwidth_m: float  # [m] kernel bandwidth
+    kernel: KernelName
+    max_iters: int
+    num_seeds: int  # seeds drawn by farthest point sampling of the votes
+    min_instance_pixels: int  # instances smaller than this (at the network's resolution) are dropped
+
+    def __post_init__(self):
+        _check(0.001 <= self.bandwidth_m <= 0.5, "bandwidth_m", f"must be in [0.001, 0.5] m, got {self.bandwidth_m}")
+        _check(1 <= self.max_iters <= 200, "max_iters", f"must be in [1, 200], got {self.max_iters}")
+        _check(1 <= self.num_seeds <= 10000, "num_seeds", f"must be in [1, 10000], got {self.num_seeds}")
+        _check(0 <= self.min_instance_pixels <= 100000, "min_instance_pixels", f"must be in [0, 100000], got {self.min_instance_pixels}")
+
+
+@dataclass(frozen=True)
+class NetworkLossConfig:
+    """Loss weights: loss_pre = grasp (focal + bins + score) + suction (same); loss_nonpre = lambda_fg l_fg + lambda_co l_co."""
+
+    focal_alpha: float
+    focal_gamma: float
+    grasp_focal: float
+    grasp_bins: float
+    grasp_score: float
+    suction_focal: float
+    suction_bins: float
+    suction_score: float
+    lambda_fg: float
+    lambda_co: float
+    huber_delta_m: float  # [m] where the centre-offset Huber loss turns from quadratic to linear
+
+    def __post_init__(self):
+        _check(0.0 <= self.focal_alpha <= 1.0, "focal_alpha", f"must be in [0, 1], got {self.focal_alpha}")
+        _check(0.0 <= self.focal_gamma <= 10.0, "focal_gamma", f"must be in [0, 10], got {self.focal_gamma}")
+        for name in ("grasp_focal", "grasp_bins", "grasp_score", "suction_focal", "suction_bins", "suction_score", "lambda_fg", "lambda_co"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1000.0, name, f"must be in [0, 1000], got {v}")
+        _check(1e-5 <= self.huber_delta_m <= 1.0, "huber_delta_m", f"must be in [1e-5, 1] m, got {self.huber_delta_m}")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Adam + divide-on-plateau schedule, as the paper (batch 8); ``iterations`` optimizer steps in all."""
+
+    lr: float
+    lr_decay: float  # factor applied when the validation loss plateaus
+    plateau_patience: int  # [epochs] without improvement before the decay
+    min_lr: float
+    weight_decay: float
+    batch_size: int
+    iterations: int
+    val_fraction: float  # share of the scenes held out for validation (split by file name hash)
+    checkpoint_every: int  # [iterations]
+    num_workers: int  # DataLoader worker processes (0: in the main process)
+    augment: bool  # random rotation about the vertical axis and 1 mm jitter (prehensile only)
+
+    def __post_init__(self):
+        _check(1e-7 <= self.lr <= 1.0, "lr", f"must be in [1e-7, 1], got {self.lr}")
+        _check(0.0 < self.lr_decay <= 1.0, "lr_decay", f"must be in (0, 1], got {self.lr_decay}")
+        _check(0 <= self.plateau_patience <= 1000, "plateau_patience", f"must be in [0, 1000], got {self.plateau_patience}")
+        _check(0.0 <= self.min_lr <= self.lr, "min_lr", f"must be in [0, lr], got {self.min_lr}")
+        _check(0.0 <= self.weight_decay <= 1.0, "weight_decay", f"must be in [0, 1], got {self.weight_decay}")
+        _check(1 <= self.batch_size <= 1024, "batch_size", f"must be in [1, 1024], got {self.batch_size}")
+        _check(1 <= self.iterations <= 10_000_000, "iterations", f"must be in [1, 1e7], got {self.iterations}")
+        _check(0.0 <= self.val_fraction < 1.0, "val_fraction", f"must be in [0, 1), got {self.val_fraction}")
+        _check(1 <= self.checkpoint_every, "checkpoint_every", f"must be >= 1, got {self.checkpoint_every}")
+        _check(0 <= self.num_workers <= 64, "num_workers", f"must be in [0, 64], got {self.num_workers}")
+
+
+@dataclass(frozen=True)
+class InferenceConfig:
+    """Turning network outputs into proposals."""
+
+    grasp_threshold: float  # positivity probability a point needs to propose a grasp
+    suction_threshold: float
+    max_grasps: int
+    max_suctions: int
+    nms_distance_m: float  # [m] proposals closer than this to a better one are dropped
+    nms_angle_rad: float  # [rad] ... when their approach axes are also within this angle
+    num_threads: int  # torch CPU threads (0: leave torch's default)
+
+    def __post_init__(self):
+        for name in ("grasp_threshold", "suction_threshold"):
+            v = getattr(self, name)
+            _check(0.0 <= v <= 1.0, name, f"must be in [0, 1], got {v}")
+        for name in ("max_grasps", "max_suctions"):
+            v = getattr(self, name)
+            _check(1 <= v <= 100000, name, f"must be in [1, 100000], got {v}")
+        _check(0.0 <= self.nms_distance_m <= 0.5, "nms_distance_m", f"must be in [0, 0.5] m, got {self.nms_distance_m}")
+        _check(0.0 <= self.nms_angle_rad <= 3.1416, "nms_angle_rad", f"must be in [0, pi] rad, got {self.nms_angle_rad}")
+        _check(0 <= self.num_threads <= 256, "num_threads", f"must be in [0, 256], got {self.num_threads}")
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """The learned PGS scorer: sizes, bin coding, losses, training and inference settings."""
+
+    bins: BinsConfig
+    prehensile: PrehensileNetConfig
+    segmentation: SegmentationNetConfig
+    meanshift: MeanShiftConfig
+    loss: NetworkLossConfig
+    train_prehensile: TrainConfig
+    train_segmentation: TrainConfig
+    inference: InferenceConfig
+    device: DeviceName  # where training and inference run
+# --- end network ---
+
+
 @dataclass(frozen=True)
 class PgsConfig:
     """All settings of a run."""
@@ -351,6 +573,8 @@ class PgsConfig:
     # --- end scene ---
     proposals: ProposalsConfig  # --- proposals ---
     mission: "MissionConfig"  # --- mission ---
+    # --- network ---
+    network: NetworkConfig
 
 
 # ------------------------------------------------------------------------------------------------
@@ -711,7 +935,7 @@ class SensorConfig:
 # --- proposals ---
 # Analytic action proposals (perception/): normals, segmentation, grasp, suction and push proposals.
 # Lengths [m], angles [deg] only where the key ends in _deg, scores in [0, 1].
-SegmentationMethod = Literal["euclidean", "oracle"]
+SegmentationMethod = Literal["euclidean", "depth_edges", "oracle"]
 SuctionMethod = Literal["seal", "normal_std"]
 
 
@@ -728,8 +952,48 @@ class NormalsConfig:
 
 
 @dataclass(frozen=True)
+class DepthEdgesConfig:
+    """The ``depth_edges`` segmentation (perception/depth_edges.py): cuts of the organized depth image
+    at depth jumps and concave creases, then segment merging."""
+
+    low_height: float  # [m] pixels this high over the table, connected to ones above table_distance, are object
+    smoothing_range: float  # [m] 3 x 3 neighbours within this depth of a pixel are averaged with it
+    lever_length: float  # [m] image length on each side of a pixel pair over which the surface slopes are taken
+    concave_deg: float  # [deg] a pair across a concave crease sharper than this is cut
+    jump: float  # [m] a pair across a depth step larger than the slopes explain by this is cut
+    max_gap: float  # [m] neighbouring pixels farther apart than this in 3-D are never connected
+    seed_margin: float  # [-] pixels of a pair whose test statistic reaches this share of a cut threshold are not seeds
+    merge_connected: float  # [-] adjacent segments whose shared boundary is more than this share connected merge
+    fragment_area: float  # [m^2] smaller segments (image area) join the segment of their nearest pixels
+    fragment_radius: float  # [m] how near (3-D) those pixels must be
+    fragment_neighbours: int  # [-] nearest pixels that vote
+    contain_min_area: float  # [m^2] a segment at least this large (image area) absorbs lower ones inside its footprint
+    contain_share: float  # [-] the share of a lower segment's pixels inside the footprint for that
+    rim_width: float  # [m] segments thinner than this (mean width) around a lower one are its rim (basket walls)
+    rim_margin: float  # [m] how far outside the lower segment's footprint a rim may stand
+
+    def __post_init__(self):
+        _check(0.0 <= self.low_height <= 0.02, "low_height", f"must be in [0, 0.02] m, got {self.low_height}")
+        _check(0.0 <= self.smoothing_range <= 0.02, "smoothing_range", f"must be in [0, 0.02] m, got {self.smoothing_range}")
+        _check(0.0005 <= self.lever_length <= 0.02, "lever_length", f"must be in [0.0005, 0.02] m, got {self.lever_length}")
+        _check(1.0 <= self.concave_deg <= 89.0, "concave_deg", f"must be in [1, 89] deg, got {self.concave_deg}")
+        _check(0.0002 <= self.jump <= 0.05, "jump", f"must be in [0.0002, 0.05] m, got {self.jump}")
+        _check(0.002 <= self.max_gap <= 0.1, "max_gap", f"must be in [0.002, 0.1] m, got {self.max_gap}")
+        _check(0.0 < self.seed_margin <= 1.0, "seed_margin", f"must be in (0, 1], got {self.seed_margin}")
+        _check(0.0 <= self.merge_connected < 1.0, "merge_connected", f"must be in [0, 1), got {self.merge_connected}")
+        _check(0.0 <= self.fragment_area <= 0.01, "fragment_area", f"must be in [0, 0.01] m^2, got {self.fragment_area}")
+        _check(0.0005 <= self.fragment_radius <= 0.05, "fragment_radius", f"must be in [0.0005, 0.05] m, got {self.fragment_radius}")
+        _check(1 <= self.fragment_neighbours <= 64, "fragment_neighbours", f"must be in [1, 64], got {self.fragment_neighbours}")
+        _check(0.0 < self.contain_min_area <= 0.1, "contain_min_area", f"must be in (0, 0.1] m^2, got {self.contain_min_area}")
+        _check(0.0 < self.contain_share <= 1.0, "contain_share", f"must be in (0, 1], got {self.contain_share}")
+        _check(0.0 <= self.rim_width <= 0.05, "rim_width", f"must be in [0, 0.05] m (0: off), got {self.rim_width}")
+        _check(0.0 <= self.rim_margin <= 0.05, "rim_margin", f"must be in [0, 0.05] m, got {self.rim_margin}")
+
+
+@dataclass(frozen=True)
 class SegmentationConfig:
-    """Instance segmentation: table removal then Euclidean clustering (``oracle``: simulator masks, ablations only)."""
+    """Instance segmentation: table removal, then cuts of the depth image at jumps and concave creases
+    (``depth_edges``) or Euclidean clustering (``euclidean``); ``oracle``: simulator masks, ablations only."""
 
     method: SegmentationMethod
     table_distance: float  # [m] points closer than this to the fitted table plane are table
@@ -741,6 +1005,7 @@ class SegmentationConfig:
     image_cluster_tolerance: float  # [m] clustering distance on the voxelized image points
     side_merge_radius: float  # [m] an image cluster lying this close (in x, y) under another is its side face
     concave_cut_deg: float  # [deg] image edges across a concave crease sharper than this are cut (180: off)
+    depth_edges: DepthEdgesConfig
 
     def __post_init__(self):
         _check(0.0005 <= self.table_distance <= 0.02, "table_distance", f"must be in [0.0005, 0.02] m, got {self.table_distance}")
@@ -903,18 +1168,33 @@ class ProposalsConfig:
 
 # --- mission ---
 @dataclass(frozen=True)
+class CarrySpeedConfig:
+    """Fractions (0, 1] of the joint limits while carrying: a gripper squeezes, a suction cup only pulls."""
+
+    grasp: float
+    suction: float
+
+    def __post_init__(self):
+        for name in ("grasp", "suction"):
+            v = getattr(self, name)
+            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+
+
+@dataclass(frozen=True)
 class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
     approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
     lift_height: float  # [m] straight lift after the tool engaged
-    carry_speed: float  # fraction (0, 1] of the joint limits while holding an object
+    carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
     gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
+    height_preference: float  # ranking factor 1 + this x (object top height / 0.1 m)
     centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
     max_failed_attempts_per_object: int  # failed attempts after which an object is given up
     max_candidates: int  # prehensile proposals tried with IK + a plan per selection
+    max_unmapped_candidates: int  # then this many the reachability map calls out of reach
     max_push_candidates: int  # push proposals tried with a plan per selection
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
     held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
@@ -936,14 +1216,14 @@ class MissionConfig:
         for name in ("approach_distance", "lift_height", "push_approach", "push_retreat", "retreat_height"):
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
-        for name in ("carry_speed", "push_speed"):
-            v = getattr(self, name)
-            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+        _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
+        _check(0.0 <= self.height_preference <= 10.0, "height_preference", f"must be in [0, 10], got {self.height_preference}")
         _check(0.001 <= self.centre_sigma <= 1.0, "centre_sigma", f"must be in [0.001, 1] m, got {self.centre_sigma}")
         _check(1 <= self.max_failed_attempts_per_object <= 100, "max_failed_attempts_per_object",
                f"must be in [1, 100], got {self.max_failed_attempts_per_object}")
+        _check(0 <= self.max_unmapped_candidates <= 100, "max_unmapped_candidates", f"must be in [0, 100], got {self.max_unmapped_candidates}")
         _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")

@@ -58,7 +58,8 @@ planning:
   collision:
     octree_resolution: 0.01        # [m] scene octree leaf size
     table_clearance: 0.004         # [m] cloud points lower than this are table, covered by the table box
-    padding: 0.005                 # [m] margin to the table, bins and scene
+    padding: 0.005                 # [m] margin to the bins and the scene
+    table_padding: 0.002           # [m] margin to the table top (known exactly; fingertips go within 3 mm of it)
     robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
     allow_radius: 0.07             # [m] target neighbourhood (horizontal radius) the tool may touch (covers the gripper housing) ...
     allow_distance: 0.06           # [m] ... during the last centimetres of an approach (fingers reach 22 mm past the TCP)
@@ -95,10 +96,10 @@ control:
           damping_nms_per_rad: 0.5, feedforward: true}
   # Motion supervision (both backends): start within 0.02 rad of the arm; done when within 1 mrad
   # and below 0.02 rad/s after the last sample (at most 0.5 s later, else blocked); a joint error
-  # above 3 mrad (the servos track within ~0.05 mrad) means something is in the way: the arm stops
+  # above 5 mrad (the servos track within ~0.05 mrad; a light brush past a neighbour stays below) means something is in the way: the arm stops
   # and backs off along its path by 0.15 s of it.
   tracking: {start_tolerance_rad: 0.02, settle_tolerance_rad: 0.001, settle_speed_rad_s: 0.02,
-             settle_timeout_s: 0.5, collision_error_rad: 0.003, backoff_s: 0.15}
+             settle_timeout_s: 0.5, collision_error_rad: 0.005, backoff_s: 0.15}
   # Coupled fingers, force-limited position servos; pad contacts (stiff, elliptic cones are on).
   gripper: {kp_n_per_m: 2000.0, kv_ns_per_m: 40.0, friction: 0.8, solref: [0.004, 1.0],
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002}
@@ -145,7 +146,7 @@ sensor:
 proposals:
   normals: {k_neighbors: 16, max_radius: 0.015}
   segmentation:
-    method: euclidean              # euclidean | oracle (the simulator's masks: ablations only)
+    method: depth_edges            # depth_edges | euclidean | oracle (the simulator's masks: ablations only)
     table_distance: 0.004          # [m] closer than this to the fitted table plane = table
     table_fit_window: 0.01         # [m]
     cluster_tolerance: 0.009       # [m] ~1.5x the 16,384-point cloud's spacing over the table
@@ -155,6 +156,22 @@ proposals:
     image_cluster_tolerance: 0.005 # [m]
     side_merge_radius: 0.003       # [m] a cluster under another's rim (a steep side face seen edge-on) joins it
     concave_cut_deg: 180.0         # 180 = off; 20-30 cuts concave creases between touching objects (+3 of 96 objects, +100 ms)
+    depth_edges:                   # perception/depth_edges.py (benchmarks/results/segmentation.md)
+      low_height: 0.0015           # [m] hysteresis: pixels this high connected to ones above table_distance are object
+      smoothing_range: 0.002       # [m] 3x3 depth averaging within this (4 x the sensor's 0.5 mm noise)
+      lever_length: 0.004          # [m] slopes on each side of a pixel pair over up to this (3 pixels of 1.4 mm)
+      concave_deg: 35.0            # [deg] cut across concave creases sharper than this
+      jump: 0.002                  # [m] cut across depth steps the slopes do not explain by this
+      max_gap: 0.012               # [m] pixels farther apart (3-D) are never connected
+      seed_margin: 0.5             # seeds leave out pixels of pairs past half a cut threshold (weak leaks do not join seeds)
+      merge_connected: 0.5         # adjacent segments merge when more than this share of their boundary is connected
+      fragment_area: 4.0e-5        # [m^2] smaller segments (~20 pixels) join the nearest larger one
+      fragment_radius: 0.004       # [m]
+      fragment_neighbours: 8
+      contain_min_area: 3.0e-4     # [m^2] a segment this large (~150 pixels) absorbs lower ones inside its footprint (basket floors)
+      contain_share: 0.8
+      rim_width: 0.009             # [m] thinner segments standing around a lower one are its rim (basket walls; 0: off)
+      rim_margin: 0.012            # [m] a rim may stand this far outside the lower segment's footprint
   grasp:
     samples: 400                   # contact points sampled on the objects
     min_samples_per_instance: 12
@@ -218,12 +235,14 @@ proposals:
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
   lift_height: 0.10                # [m]
-  carry_speed: 0.4                 # fraction of the joint limits while holding an object (lift, to the bin)
+  carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes
-  gripper_preopen_margin: 0.012    # [m] fingers open this much wider than the proposal while approaching
+  gripper_preopen_margin: 0.0      # [m] fingers open this much wider than the proposal (its width already has the collision-tested margins)
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
+  height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
   max_failed_attempts_per_object: 2
+  max_unmapped_candidates: 3       # then this many the reachability map calls out of reach (exact IK decides)
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
@@ -244,3 +263,73 @@ mission:
   attempt_budgets: [[14, 19], [17, 22], [20, 25]]   # the paper's Table IV protocol
   extra_attempts: 5                # other object counts: N + 5
 # --- end mission ---
+
+# --- network ---
+# The learned PGS scorer (perception/pgsnet). Paper settings where the paper gives them: 16,384 input
+# points, Adam, batch 8, segmentation lr 1e-4 for 30k iterations. The paper's prehensile lr 0.02 is 10x
+# Adam's usual scale; in our small check (benchmarks/pgsnet_lr_check.py, tiny model, synthetic scenes) it
+# did not diverge but ended with a higher validation loss than 0.002 (11.2 vs 10.4), so we start at 0.002
+# and divide by 10 on plateau as the paper does. Recheck on the real data set.
+network:
+  bins:
+    center_range_m: 0.04           # [m] grasp-centre offset from its point, per axis, in [-0.04, 0.04]
+    center_bins: 8                 # 1 cm bins
+    width_range_m: [0.0, 0.05]     # [m] the SmartGripper's 50 mm opening
+    width_bins: 10                 # 5 mm bins
+    theta1_bins: 12                # azimuth [0, 2 pi): 30 deg bins
+    theta2_bins: 6                 # elevation [0, pi/2]: 15 deg bins
+    theta3_bins: 12                # in-plane rotation [-pi, pi): 30 deg bins
+    grasp_symmetric: true          # fold grasp targets to theta3 in [-pi/2, pi/2)
+  prehensile:
+    num_points: 16384
+    # GPR's / PointRCNN's sampling (4096, 1024, 256, 64 centroids; 16 + 32 neighbours) with narrower MLPs:
+    # 0.63 M parameters (2.5 MB of float32 weights)
+    sa_npoints: [4096, 1024, 256, 64]
+    sa_radii_m: [[0.01, 0.02], [0.02, 0.04], [0.04, 0.08], [0.08, 0.16]]
+    sa_nsamples: [[16, 32], [16, 32], [16, 32], [16, 32]]
+    sa_mlps:
+      - [[16, 16, 32], [16, 16, 32]]
+      - [[32, 32, 64], [32, 48, 64]]
+      - [[64, 64, 128], [64, 96, 128]]
+      - [[128, 128, 256], [128, 128, 256]]
+    fp_mlps: [[64, 64], [128, 128], [128, 128], [256, 256]]
+    head_channels: 64
+    height_scale_m: 0.1            # [m]
+    fps: bucket_kdline             # fpsample's fastest variant here
+    fps_kdline_height: 7
+  segmentation:
+    input_stride: 4                # 1032 x 772 -> 258 x 193 -> padded to 272 x 208
+    channels: [16, 32, 64, 128, 128]
+    groups: 4
+    esp_branches: 4
+    bottleneck_dilation: 2
+    num_classes: 3                 # background, table, object
+    xyz_scale_m: 0.25              # [m]
+  meanshift: {bandwidth_m: 0.02, kernel: gaussian, max_iters: 10, num_seeds: 100, min_instance_pixels: 20}
+  loss:
+    focal_alpha: 0.25              # Lin et al.
+    focal_gamma: 2.0
+    grasp_focal: 1.0
+    grasp_bins: 1.0
+    grasp_score: 1.0
+    suction_focal: 1.0
+    suction_bins: 1.0
+    suction_score: 1.0
+    lambda_fg: 1.0
+    lambda_co: 10.0
+    huber_delta_m: 0.01            # [m]
+  train_prehensile:
+    {lr: 0.002, lr_decay: 0.1, plateau_patience: 3, min_lr: 1.0e-6, weight_decay: 0.0, batch_size: 8,
+     iterations: 20000, val_fraction: 0.1, checkpoint_every: 500, num_workers: 2, augment: true}
+  train_segmentation:
+    {lr: 0.0001, lr_decay: 0.1, plateau_patience: 3, min_lr: 1.0e-7, weight_decay: 0.0, batch_size: 8,
+     iterations: 30000, val_fraction: 0.1, checkpoint_every: 1000, num_workers: 2, augment: false}
+  # proposals: positivity >= threshold (focal-loss probabilities run low: RetinaNet's 0.05), ranked by
+  # positivity x predicted quality, greedy pose NMS (1 cm, 30 deg), at most max_* kept
+  inference:
+    {grasp_threshold: 0.05, suction_threshold: 0.05, max_grasps: 100, max_suctions: 100,
+     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 1}
+  # num_threads 1: on the shared 2-core machine 2 torch threads ran 0.3 s idle but 3-5 s under a load of
+  # 4 (threads spinning against each other), 1 thread 0.5-0.7 s (benchmarks/pgsnet_inference.py)
+  device: cpu                      # cpu | cuda
+# --- end network ---

@@ -145,9 +145,17 @@ class ReachabilityMap:
         return inside, clip
 
     def query(self, T_world_tcp: np.ndarray) -> np.ndarray:
-        """(N,) bool: the nearest cell of each pose is reachable (False outside the map)."""
-        inside, idx = self.cells(T_world_tcp)
-        return inside & self.reachable_cells[idx]
+        """(N,) bool: a pose is reachable when its nearest cell in x, y, approach direction and yaw is
+        reachable at either of the two TCP heights around it (the height grid is coarse, and reach
+        changes fast with height near the table): the map errs toward reachable, exact IK decides
+        (False outside the map)."""
+        T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
+        inside, (ix, iy, iz, idir, iyaw) = self.cells(T)
+        zs = self.grid.zs
+        z0 = np.clip(np.searchsorted(zs, T[:, 2, 3]) - 1, 0, len(zs) - 1)
+        z1 = np.clip(z0 + 1, 0, len(zs) - 1)
+        out = self.reachable_cells[ix, iy, z0, idir, iyaw] | self.reachable_cells[ix, iy, z1, idir, iyaw]
+        return inside & out
 
     def seed(self, T_world_tcp: np.ndarray) -> np.ndarray | None:
         """The joint solution of the pose's cell (an IK seed), None when unreachable or outside."""

@@ -57,7 +57,7 @@ def build_mission(args) -> Mission:
         raise UsageError(str(e)) from None
 
 
-def progress_printer(mission: Mission, stream=sys.stdout):
+def progress_printer(mission: Mission, stream=None):
     """One terminal line per notable event: time, objects left, attempts, the current action."""
 
     def show(e: dict) -> None:
@@ -76,7 +76,7 @@ def progress_printer(mission: Mission, stream=sys.stdout):
             line = f"mission over: {e['reason']}; removed {e['removed']}"
         else:
             return
-        print(f"{head} {state} | {line}", file=stream, flush=True)
+        print(f"{head} {state} | {line}", file=stream or sys.stdout, flush=True)
 
     return show
 
@@ -101,11 +101,15 @@ def cmd_tick(args) -> int:
 
     if args.steps is not None and args.steps < 1:
         raise UsageError(f"--steps: must be at least 1, got {args.steps}")
+    if args.until is not None:
+        from behaviors.leaves import MissionLeafFactory
+        from behaviors.tree import create_mission_tree
+
+        method = METHODS.get(args.method, METHODS["pgs"])
+        names = [b.name for b in create_mission_tree(MissionLeafFactory(None), push=method.push).iterate()]
+        if args.until not in names:
+            raise UsageError(f"--until: no node {args.until!r} in the tree (valid: {', '.join(dict.fromkeys(names))})")
     mission = build_mission(args)
-    names = [b.name for b in mission.tree.iterate()]
-    if args.until is not None and args.until not in names:
-        mission.close()
-        raise UsageError(f"--until: no node {args.until!r} in the tree (valid: {', '.join(dict.fromkeys(names))})")
     steps = args.steps if args.steps is not None else (None if args.until or args.interactive else 1)
     before = {k: mission.blackboard.get(k) for k in SHOWN_KEYS}
     n = 0
