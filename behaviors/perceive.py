@@ -123,6 +123,7 @@ class Perceive(MissionLeaf):
         m.perception = perception
         m.proposals = m.action = m.push_action = None
         m.wanted = None
+        m.out_of_reach = []
         left = sum(1 for o in perception.tracked.values() if not o.given_up)
         m.note(cycle=m.tracker.step, objects_left=left, action="", target="")
         m.log.emit("perceive", points=int(len(perception.capture.cloud)), instances=len(perception.segmentation.instances),

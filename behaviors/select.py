@@ -159,6 +159,8 @@ class SelectPrehensile(JobLeaf):
             tried.append({"action": kind, "arm": arm, "score": round(score, 4), "object": inst, "ok": result.success,
                           "stage": result.stage, "reason": result.reason})
             if not result.success:
+                if result.stage == "ik" and result.status.value in ("no_ik", "out_of_reach"):
+                    m.out_of_reach.append((arm, np.array(T)))
                 continue
             T_reached = result.T_world_tcp
             near = np.linalg.norm(perc.capture.cloud[:, :2] - T_reached[:2, 3], axis=1) <= cfg.held_radius
@@ -215,24 +217,37 @@ class SelectPush(JobLeaf):
         pushes.sort(key=lambda p: (p.object != m.wanted, -p.score))
         if m.wanted is not None:
             pushes = [p for p in pushes if p.object == m.wanted]
+            obj = perc.tracked.get(m.wanted)
+            if not pushes and m.out_of_reach and obj is not None and obj.pushes < limit and hasattr(m.scorer, "pushes_for"):
+                # The map took the wanted object for reachable, exact IK did not: push it, with a reach
+                # test that knows what IK could not reach.
+                pushes = m.scorer.pushes_for(perc.observation, props, self._reach_knowing_failures(), instances=[m.wanted])
         cloud = perc.capture.cloud
         cfg = m.cfg.mission
         q = m.q_full()
         tried = []
         for prop in pushes[: cfg.max_push_candidates]:
             arm = prop.arm
-            down = m.plan(PlanRequest(arm, q, target=prop.T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed), "push-approach")
-            tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success, "reason": down.reason})
-            if not down.success:
-                continue
-            q1 = q.copy()
-            q1[m.robot.q_indices(arm)] = down.trajectory.q[-1]
             stroke = prop.T_end[:3, 3] - prop.T_start[:3, 3]
             band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
-            push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),
-                          "push-stroke")
-            if not push.success:
+            down = push = None
+            # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
+            # follow it from there, another IK solution of the start may.
+            for k in range(cfg.push_start_solutions):
+                down = m.plan(PlanRequest(arm, q, target=prop.T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
+                              "push-approach")
+                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success,
+                              "reason": down.reason})
+                if not down.success:
+                    break
+                q1 = q.copy()
+                q1[m.robot.q_indices(arm)] = down.trajectory.q[-1]
+                push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),
+                              "push-stroke")
+                if push.success:
+                    break
                 tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
+            if down is None or not down.success or push is None or not push.success:
                 continue
             q2 = q.copy()
             q2[m.robot.q_indices(arm)] = push.trajectory.q[-1]
@@ -241,6 +256,22 @@ class SelectPush(JobLeaf):
             trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
             return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs), tried
         return None, tried
+
+    def _reach_knowing_failures(self):
+        m = self.mission
+        failed = {"left": [], "right": []}
+        for arm, T in m.out_of_reach:
+            failed[arm].append(T)
+
+        def reachable(arm: str, T_world_tcp: np.ndarray) -> np.ndarray:
+            T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
+            ok = m.reach.reachable(arm, T)
+            for F in failed[arm]:
+                same = (np.linalg.norm(T[:, :3, 3] - F[:3, 3], axis=1) < 0.005) & (np.einsum("nij,ij->n", T[:, :3, :3], F[:3, :3]) > 2.9)
+                ok &= ~same
+            return ok
+
+        return reachable
 
     def finish(self, result) -> Status:
         m = self.mission

@@ -1112,10 +1112,12 @@ class PushProposalConfig:
     band_directions: bool  # also try pushing straight toward the picking arm's side (world +-y)
     tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down; tilted leans away from the shoulder)
     path_clearance: float  # [m] the swept tool and object must stay this far from other instances
+    plough_factor: float  # [-] score factor of a push that shoves neighbours along (0: never proposed)
     table_margin: float  # [m] the pushed object must stay this far inside the table edges
     top_k_reach: int  # [-] proposals per instance and tool checked for reach
 
     def __post_init__(self):
+        _check(0.0 <= self.plough_factor <= 1.0, "plough_factor", f"must be in [0, 1], got {self.plough_factor}")
         _check(self.center is None or len(self.center) == 2, "center", "needs [x, y] or null")
         _check(0.0 <= self.protect_distance <= 0.1, "protect_distance", f"must be in [0, 0.1] m, got {self.protect_distance}")
         _check(0.0 <= self.height <= 0.1, "height", f"must be in [0, 0.1] m, got {self.height}")
@@ -1199,6 +1201,7 @@ class MissionConfig:
     max_push_candidates: int  # push proposals tried with a plan per selection
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
     held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
+    push_start_solutions: int  # IK solutions of a push's start tried until the stroke can be followed
     push_approach: float  # [m] the tool comes down onto the push start from this high
     push_retreat: float  # [m] lift after a push stroke
     retreat_height: float  # [m] lift after a failed attempt
@@ -1229,6 +1232,7 @@ class MissionConfig:
         _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")
+        _check(1 <= self.push_start_solutions <= 20, "push_start_solutions", f"must be in [1, 20], got {self.push_start_solutions}")
         _check(0.01 <= self.held_radius <= 0.3, "held_radius", f"must be in [0.01, 0.3] m, got {self.held_radius}")
         _check(0.005 <= self.track_radius <= 0.2, "track_radius", f"must be in [0.005, 0.2] m, got {self.track_radius}")
         _check(0.01 <= self.settle_interval_s <= 2.0, "settle_interval_s", f"must be in [0.01, 2] s, got {self.settle_interval_s}")

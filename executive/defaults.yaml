@@ -211,7 +211,7 @@ proposals:
   push:
     center: null                   # [m] null: the table centre
     protect_distance: 0.02         # [m]
-    height: 0.012                  # [m] lowest tool point above the table
+    height: 0.004                  # [m] lowest tool point above the table (below the top of a lying pen)
     stroke_step: 0.02              # [m]
     max_stroke: 0.30               # [m]
     overshoot: 0.03                # [m]
@@ -219,6 +219,7 @@ proposals:
     band_directions: true
     tilts_deg: [0.0, 30.0]
     path_clearance: 0.005          # [m]
+    plough_factor: 0.3             # score factor of a push that shoves neighbours along (0: such pushes are never proposed)
     table_margin: 0.02             # [m]
     top_k_reach: 3
   labels:                          # dense training labels from the meshes (perception/labels.py)
@@ -248,6 +249,7 @@ mission:
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
   held_radius: 0.06               # [m] the held object's collision box: its points this close to the tool
+  push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
   retreat_height: 0.08             # [m]

@@ -22,6 +22,7 @@ class TrackedObject:
     xy: np.ndarray
     #: where else it may be: after a push, where it was (a push can fail to move it) [m]
     xy_before_push: np.ndarray | None = None
+    push_uncertainty: float = 0.0  # [m] how far from ``xy`` a pushed object may have ended up
     pushes: int = 0
     given_up: bool = False
     given_up_reason: str = ""  # push_limit | failures | no_action
@@ -47,7 +48,7 @@ class ObjectTracker:
             for k, obj in enumerate(self.objects):
                 d = float(np.linalg.norm(np.asarray(c[:2]) - obj.xy))
                 if obj.xy_before_push is not None:
-                    d = min(d, float(np.linalg.norm(np.asarray(c[:2]) - obj.xy_before_push)))
+                    d = min(max(d - obj.push_uncertainty, 0.0), float(np.linalg.norm(np.asarray(c[:2]) - obj.xy_before_push)))
                 if d <= self.radius:
                     pairs.append((d, iid, k))
         pairs.sort()
@@ -59,6 +60,7 @@ class ObjectTracker:
             obj = self.objects[k]
             obj.xy = np.asarray(centroids[iid][:2], float).copy()
             obj.xy_before_push = None
+            obj.push_uncertainty = 0.0
             obj.seen = self.step
             out[iid] = obj
             used.add(k)
@@ -74,7 +76,9 @@ class ObjectTracker:
         """After a push: the object should now lie ``displacement_xy`` [m] further (or, if the push did
         not move it, where it was)."""
         obj.xy_before_push = obj.xy.copy()
-        obj.xy = obj.xy + np.asarray(displacement_xy, float)[:2]
+        d = np.asarray(displacement_xy, float)[:2]
+        obj.xy = obj.xy + d
+        obj.push_uncertainty = 0.5 * float(np.linalg.norm(d))  # a push may move it less (or slide it on)
 
     def give_up(self, obj: TrackedObject, reason: str) -> None:
         obj.given_up = True

@@ -12,8 +12,10 @@ the paper is built from the segmentation:
 * stroke ``d``: the shortest multiple of ``stroke_step`` after which the object's own proposals,
   moved with it, are reachable by the picking arm (plus ``overshoot``); the tool travels the
   protecting distance and then ``d``;
-* the swept footprint of the object and of the tool must stay ``path_clearance`` clear of every
-  other instance (no ploughing into neighbours) and the object inside the table;
+* the swept footprint of the object and of the tool should stay ``path_clearance`` clear of every
+  other instance (no ploughing into neighbours) and the object inside the table; in clutter where no
+  direction is clear, a push that shoves neighbours along (they too staying on the table) is
+  proposed with its score times ``plough_factor`` (0: never);
 * the pushing arm must reach the tool poses at the start, middle and end of the stroke (top-down or
   tilted away from its shoulder by ``tilts_deg``).
 
@@ -162,6 +164,7 @@ def propose_pushes(
         others[own] = False
         other_xy, other_h = pts[others, :2], heights[others]
         cands: list[PushProposal] = []
+        shoves: list[bool] = []  # per candidate: it shoves a neighbour along
         for target_arm, poses in options:
             for u, offset in _directions(c, centre, target_arm, cfg):
                 stroke, reaches = _stroke(poses, u, target_arm, reachable, cfg)
@@ -172,13 +175,24 @@ def propose_pushes(
                 moved = pts[own, :2] + stroke * u
                 if not _on_table(moved, table_x, table_y, cfg.table_margin):
                     continue
-                if _ploughs(other_xy, other_h, c, u, s_obj, r_obj, stroke, cfg):
-                    continue
+                ploughed = _ploughed(other_xy, c, u, s_obj, r_obj, stroke, cfg)
+                if ploughed.any():
+                    # Neighbours in the way are shoved along: allowed only as a second choice, and only
+                    # if they too stay on the table.
+                    if cfg.plough_factor <= 0.0:
+                        continue
+                    rel = other_xy[ploughed] - c
+                    ahead = s_obj.max() + stroke + cfg.path_clearance - rel @ u
+                    if not _on_table(other_xy[ploughed] + np.maximum(ahead, 0.0)[:, None] * u, table_x, table_y, 0.0):
+                        continue
                 for arm, tool in tools.items():
                     back = float(s_obj.min())
                     start = c + (back - cfg.protect_distance - tool.half_width) * u
                     end = start + (cfg.protect_distance + stroke) * u
-                    if _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg):
+                    if _tool_hits(other_xy, other_h, c, u, start, start, tool, cfg):
+                        continue  # the tool would come down on a neighbour
+                    tool_ploughs = _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg)
+                    if tool_ploughs and cfg.plough_factor <= 0.0:
                         continue
                     for tilt in np.radians(cfg.tilts_deg):
                         T = push_frames(start, end, u, tool, float(tilt), arm, table_z, cfg.height)
@@ -186,9 +200,14 @@ def propose_pushes(
                             continue
                         score = float(np.cos(np.radians(offset)) * (1.0 - 0.5 * stroke / cfg.max_stroke))
                         score *= 1.0 if reaches else _NO_REACH_FACTOR
+                        if ploughed.any() or tool_ploughs:
+                            score *= cfg.plough_factor
                         image = _image_form(project, start, end, table_z + cfg.height) if project else None
                         cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
+                        shoves.append(bool(ploughed.any() or tool_ploughs))
                         break  # the least tilted reachable pose for this arm
+        if not all(shoves):  # a clean push exists: no shoving
+            cands = [p for p, sh in zip(cands, shoves) if not sh]
         cands.sort(key=lambda p: -p.score)
         out.extend(cands[:_PER_INSTANCE])
     return out
@@ -228,15 +247,19 @@ def _on_table(xy: np.ndarray, tx, ty, margin: float) -> bool:
                        & (xy[:, 1] >= ty[0] + margin) & (xy[:, 1] <= ty[1] - margin)))
 
 
-def _ploughs(other_xy, other_h, c, u, s_obj, r_obj, stroke, cfg: PushProposalConfig) -> bool:
-    """Does the object's footprint, swept by ``stroke`` along ``u``, come near another instance?"""
+def _ploughed(other_xy, c, u, s_obj, r_obj, stroke, cfg: PushProposalConfig) -> np.ndarray:
+    """Which other instances' points the object's footprint, swept by ``stroke`` along ``u``, comes near."""
     if len(other_xy) == 0:
-        return False
+        return np.zeros(0, bool)
     rel = other_xy - c
     s, r = rel @ u, rel @ np.array([-u[1], u[0]])
     cl = cfg.path_clearance
-    inside = (s >= s_obj.min() - cl) & (s <= s_obj.max() + stroke + cl) & (r >= r_obj.min() - cl) & (r <= r_obj.max() + cl)
-    return bool(np.any(inside))
+    return (s >= s_obj.min() - cl) & (s <= s_obj.max() + stroke + cl) & (r >= r_obj.min() - cl) & (r <= r_obj.max() + cl)
+
+
+def _ploughs(other_xy, other_h, c, u, s_obj, r_obj, stroke, cfg: PushProposalConfig) -> bool:
+    """Does the object's footprint, swept by ``stroke`` along ``u``, come near another instance?"""
+    return bool(np.any(_ploughed(other_xy, c, u, s_obj, r_obj, stroke, cfg)))
 
 
 def _tool_hits(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushProposalConfig) -> bool:

@@ -277,8 +277,17 @@ class AnalyticScorer(Scorer):
                 out[inst.id] = options
         return out
 
-    def _pushes(self, obs: Observation, seg: Segmentation, grasps, suctions, reachable: Reachable) -> list[PushProposal]:
+    def pushes_for(self, observation, proposals: Proposals, reachable: Reachable, instances=None) -> list[PushProposal]:
+        """Push proposals for ``proposals`` of ``observation`` under another reach test (e.g. one that
+        knows which proposals exact IK found out of reach), only for ``instances`` (ids) if given."""
+        obs = as_observation(observation)
+        return self._pushes(obs, proposals.segmentation, proposals.grasps, proposals.suctions, reachable, instances)
+
+    def _pushes(self, obs: Observation, seg: Segmentation, grasps, suctions, reachable: Reachable,
+                instances=None) -> list[PushProposal]:
         options = self.pick_options(seg, grasps, suctions, reachable)
+        if instances is not None:
+            options = {k: v for k, v in options.items() if k in set(instances)}
         if not options:
             return []
         tools = {arm: push_tool(kind, self.gripper, self.suction) for arm, kind in self.tools.items()}
