@@ -19,7 +19,7 @@ from behaviors.base import JobLeaf, MissionLeaf
 from planning.collision_world import AllowedRegion, AttachedObject
 from planning.motion import PlanRequest
 from planning.trajectory import Trajectory
-from robot.transforms import T_inv
+from robot.transforms import T_inv, make_T, rot_z
 
 #: [m] smallest half extent of a held object's collision box
 MIN_HALF_EXTENT = 0.004
@@ -232,9 +232,12 @@ class SelectPush(JobLeaf):
             band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
             down = push = None
             # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
-            # follow it from there, another IK solution of the start may.
+            # follow it from there, another solution (the tool turned about its axis) may.
             for k in range(cfg.push_start_solutions):
-                down = m.plan(PlanRequest(arm, q, target=prop.T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
+                # The closed fingers / the cup push alike turned about the tool axis: each turn is
+                # another IK solution.
+                T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
+                down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
                               "push-approach")
                 tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success,
                               "reason": down.reason})
