@@ -143,11 +143,15 @@ class Place(ScriptLeaf):
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
         last = None
-        tries = [(yaw, attached) for attached in (a.attached, None) for yaw in (yaw_now, 0.0, np.pi / 2)]
-        for yaw, attached in tries:
-            T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
-            last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=attached,
-                                      speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed), "place")
+        # First the drop-off configuration on the home branch (a short, tame swing), then tool poses over
+        # the bin at a few yaws; each with the held object as an obstacle, then without it.
+        q_drop = m.drop_configuration(a.arm)
+        goals = ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        tries = [(goal, attached) for attached in (a.attached, None) for goal in goals]
+        for (kind, goal), attached in tries:
+            where = {"q_goal": goal} if kind == "q" else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])}
+            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached,
+                                      speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **where), "place")
             if last.success:
                 release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
                 return Script([Move([last.trajectory], label="to bin"),

@@ -111,6 +111,9 @@ class SelectPrehensile(JobLeaf):
         tracked = perc.tracked
         candidates = []  # (rank, reachable, kind, arm, index)
         centroids = top_centres(perc.capture.cloud, perc.segmentation)
+        # A cup holds against the moment of the object's weight about it: measure the suction's lever arm
+        # from the centroid of all the object's points (a tilted object's top strip is one edge of it).
+        mass_centres = {inst.id: np.asarray(inst.centroid, float)[:2] for inst in perc.segmentation.instances}
         tops = top_heights(perc.capture.cloud, perc.segmentation)
         sigma = m.cfg.mission.centre_sigma
         for arm, tool in m.tools.items():
@@ -128,7 +131,8 @@ class SelectPrehensile(JobLeaf):
                 inst = int(p.instance[i])
                 obj = tracked[inst]
                 # Wrench resistance: a tool far from the object's centre lets it tip out of the grip.
-                d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centroids[inst][:2])) if inst in centroids else 0.0
+                centre = (mass_centres if kind == "suction" else centroids).get(inst)
+                d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centre[:2])) if centre is not None else 0.0
                 rank = float(p.score[i]) / max(best, 1e-9) * float(np.exp(-0.5 * (d / sigma) ** 2))
                 # Top of the pile first: what lies on another object comes off before what it pins down.
                 rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1

@@ -193,8 +193,10 @@ class IKConfig:
     self_collision_margin: float  # [m] placo: distance kept between links by its self-collision constraint
     min_conditioning: float  # [-] smallest TCP Jacobian singular value preferred (lower: near a singularity, kept only as a fallback)
     min_limit_margin: float  # [rad] distance to every joint limit preferred (closer: kept only as a fallback)
+    max_starts: int = 0  # [-] starts per pose (0: as many as the time budget allows); a cap makes results independent of machine load
 
     def __post_init__(self):
+        _check(0 <= self.max_starts <= 10000, "max_starts", f"must be in [0, 10000] (0: no cap), got {self.max_starts}")
         _check(0.1 <= self.time_budget_ms <= 10000.0, "time_budget_ms", f"must be in [0.1, 10000] ms, got {self.time_budget_ms}")
         _check(0.0 < self.tol_position <= 0.01, "tol_position", f"must be in (0, 0.01] m, got {self.tol_position}")
         _check(0.0 < self.tol_rotation <= 0.1, "tol_rotation", f"must be in (0, 0.1] rad, got {self.tol_rotation}")
@@ -1187,7 +1189,8 @@ class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
     approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
-    ik_time_budget_ms: float  # [ms] IK budget of the mission's plans (at least planning.ik's)
+    ik_time_budget_ms: float  # [ms] IK budget of the mission's plans (at least planning.ik's): a ceiling, ik_max_starts is what binds
+    ik_max_starts: int  # [-] IK starts per pose in the mission's plans (0: planning.ik's): the same decisions on a busy machine
     lift_height: float  # [m] straight lift after the tool engaged
     carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
@@ -1221,6 +1224,7 @@ class MissionConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
         _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
+        _check(0 <= self.ik_max_starts <= 10000, "ik_max_starts", f"must be in [0, 10000] (0: planning.ik.max_starts), got {self.ik_max_starts}")
         _check(0.1 <= self.ik_time_budget_ms <= 10000.0, "ik_time_budget_ms", f"must be in [0.1, 10000] ms, got {self.ik_time_budget_ms}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")

@@ -29,7 +29,7 @@ world:
     left: [0.04, 0.40]             # [m] bin centre, beside the table near the robot
     right: [0.04, -0.40]
     release_height: 0.20
-    bin_size: [0.16, 0.16, 0.05]
+    bin_size: [0.16, 0.16, 0.08]     # [m] walls high enough that a dropped object does not bounce out
 
 sim:
   timestep: 0.002                  # [s]
@@ -48,6 +48,7 @@ planning:
     self_collision_margin: 0.005   # [m] placo self-collision constraint
     min_conditioning: 0.02         # prefer solutions whose smallest Jacobian singular value is above this (not at a wrist singularity)
     min_limit_margin: 0.05         # [rad] prefer solutions at least this far from every joint limit
+    max_starts: 0                  # starts per pose (0: as many as time_budget_ms allows)
   planner:
     name: RRTConnect
     time_budget_s: 1.0             # [s] to find a path
@@ -235,7 +236,8 @@ proposals:
 # --- mission ---
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
-  ik_time_budget_ms: 25.0          # [ms] IK budget of the mission's plans (planning.ik.time_budget_ms if larger)
+  ik_time_budget_ms: 150.0         # [ms] IK time ceiling of the mission's plans (planning.ik.time_budget_ms if larger); rarely reached:
+  ik_max_starts: 32                # [-] IK starts per pose in the mission's plans: ~25 ms on an idle 2-core machine, and the same result on a busy one
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes

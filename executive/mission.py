@@ -112,7 +112,8 @@ class Mission:
         self.robot = RobotModel(self.world.desc)
         # The mission's IK may take longer than the planning benchmark's budget: a decision should not
         # fail because the computer was busy.
-        ik = dataclasses.replace(cfg.planning.ik, time_budget_ms=max(cfg.planning.ik.time_budget_ms, cfg.mission.ik_time_budget_ms))
+        ik = dataclasses.replace(cfg.planning.ik, time_budget_ms=max(cfg.planning.ik.time_budget_ms, cfg.mission.ik_time_budget_ms),
+                                 max_starts=cfg.mission.ik_max_starts or cfg.planning.ik.max_starts)
         self.planner = MotionPlanner(dataclasses.replace(cfg, planning=dataclasses.replace(cfg.planning, ik=ik)), self.robot)
         self.reach = Reachability.load_or_build(self.robot, cfg)
         self.scorer = make_scorer(scorer, cfg, model_dir)
@@ -147,6 +148,7 @@ class Mission:
         self._wait_until = 0.0
         self._recorder = None
         self._view = None
+        self._drop_q: dict[str, np.ndarray | None] = {}
         self.blackboard = py_trees.blackboard.Client(name="Mission")
         for key in SHOWN_KEYS:
             self.blackboard.register_key(key, access=py_trees.common.Access.WRITE)
@@ -246,6 +248,27 @@ class Mission:
         pin.updateGeometryPlacements(model, data, self.robot.geom_model, gdata, self.q_full())
         centres = np.array([gdata.oMg[int(k)].translation for k in ids])
         return bool(np.any(camera.spheres_in_view(centres, radii)))
+
+    def drop_configuration(self, arm: str) -> np.ndarray | None:
+        """The arm's 7 joints [rad] with the tool over its drop-off bin at ``world.dropoff.release_height``,
+        pointing down, on the home configuration's branch (one local IK descent from home): carrying an
+        object there swings the arm no wider than going home does. None when the descent does not
+        converge (the caller plans to the bin's tool pose instead)."""
+        if arm not in self._drop_q:
+            from robot.transforms import make_T, rpy_to_matrix
+
+            d = self.cfg.world.dropoff
+            x, y = getattr(d, arm)
+            ik = self.planner.ik_solver(arm)
+            q_full = self.robot.compose(self.home)
+            T_home = ik.tcp_pose(self.home[arm], q_full)
+            yaw = float(np.arctan2(T_home[1, 0], T_home[0, 0]))
+            T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
+            q, ok = ik.track(T, self.home[arm], q_full, time_budget_s=0.2)
+            lim = self.robot.limits(arm)
+            ok = ok and bool(np.all(q >= lim.lower) and np.all(q <= lim.upper))
+            self._drop_q[arm] = np.array(q) if ok else None
+        return self._drop_q[arm]
 
     def at_home(self, arm: str, tol: float = 0.02) -> bool:
         return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)

@@ -196,7 +196,7 @@ class RestartingIK:
                 if time.perf_counter() > deadline:
                     break
             starts += 1
-            if time.perf_counter() > deadline or (fallback is not None and starts - fallback_start > FALLBACK_STARTS):
+            if (self.settings.max_starts and starts >= self.settings.max_starts) or time.perf_counter() > deadline or (fallback is not None and starts - fallback_start > FALLBACK_STARTS):
                 break
         if fallback is not None:
             q_full[self.idx_q] = fallback[0]
@@ -207,7 +207,7 @@ class RestartingIK:
             return IKResult(IKStatus.COLLISION, best[1], best[2], best[3], iterations, starts, elapsed,
                             f"{invalid} converged solutions in {starts} starts were in collision", best[4])
         return IKResult(IKStatus.NO_SOLUTION, best[1], best[2], best[3], iterations, starts, elapsed,
-                        f"no convergence in {starts} starts within {budget * 1000:.1f} ms "
+                        f"no convergence in {starts} starts in {elapsed * 1000:.1f} ms "
                         f"(best error {best[2] * 1000:.1f} mm, {np.degrees(best[3]):.1f} deg)", best[4])
 
     def well_placed(self, q_arm: np.ndarray) -> bool:
