@@ -93,6 +93,15 @@ class Planned:
 
 
 @dataclass
+class Check:
+    """Call ``test()`` when this step is reached: an empty string passes, any other text fails the
+    script with that reason (a sensor reading between motions)."""
+
+    test: Callable[[], str]
+    label: str = "check"
+
+
+@dataclass
 class Script:
     """Robot steps run in order; ``failure`` is (stage, reason) when planning the script failed."""
 
@@ -111,6 +120,7 @@ class ScriptRunner:
         self._t_end = 0.0
         self._job = None  # a Planned step's planning job
         self._move = None  # a Planned step's trajectory
+        self._checked = ""  # a Check step's verdict
         self.reason = ""
 
     def _start(self, step) -> None:
@@ -126,6 +136,8 @@ class ScriptRunner:
         elif isinstance(step, Planned):
             self._job = None
             self._move = None
+        elif isinstance(step, Check):
+            self._checked = step.test()
 
     def _done(self, step) -> tuple[bool, str]:
         b = self.mission.backend
@@ -133,6 +145,8 @@ class ScriptRunner:
             return self._moved(step.trajectories)
         if isinstance(step, ToolCommand):
             return (not b.tool(step.arm).busy) or b.time_s >= self._t_end - 1e-9, ""
+        if isinstance(step, Check):
+            return True, self._checked
         if isinstance(step, Planned):
             if self._move is not None:
                 return self._moved([self._move])

@@ -1,8 +1,10 @@
 """The Pick sequence: Approach, Engage, Lift, Verify, Place; and RecoverAttempt when any of it fails.
 
 An attempt (the paper's prehensile attempt) begins when the approach starts; it is logged once, as an
-``attempt`` event, by Verify (success from the tool sensors) or by RecoverAttempt (a failure earlier in
-the sequence). The object the simulator says the tool holds is logged for scoring only.
+``attempt`` event: a success by Place when the tool sensors still hold the object over the bin (a pick
+that drops the object on the way is no success), a failure by Verify (nothing held after the lift) or
+by RecoverAttempt (a failure anywhere else in the sequence, a drop in transit included). The object the
+simulator says the tool holds is logged for scoring only.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
+from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.transforms import make_T, rpy_to_matrix
@@ -122,10 +124,11 @@ class Verify(MissionLeaf):
 
         m, a = self.mission, self.mission.action
         outcome = read_pick(m.backend.tool(a.arm))
-        log_attempt(m, a, outcome.held, sensor=outcome.reason, engaged=a.engaged, tcp_error_m=round(a.engaged_error_m, 4))
-        if outcome.held:
+        a.lifted = outcome.reason
+        if outcome.held:  # the attempt succeeds once the object is over the bin (Place)
             self.feedback_message = outcome.reason
             return Status.SUCCESS
+        log_attempt(m, a, False, sensor=outcome.reason, engaged=a.engaged, tcp_error_m=round(a.engaged_error_m, 4))
         a.failure = ("verify", f"{outcome.failure}: {outcome.reason}")
         return self.fail("verify", f"{outcome.failure}: {outcome.reason}")
 
@@ -155,9 +158,23 @@ class Place(ScriptLeaf):
             if last.success:
                 release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
                 return Script([Move([last.trajectory], label="to bin"),
+                               Check(self._still_holding, label="over the bin"),
                                ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                                Wait(m.cfg.mission.release_wait_s, label="drop")])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _still_holding(self) -> str:
+        """The tool sensors over the bin, before the release: the attempt's outcome."""
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        outcome = read_pick(m.backend.tool(a.arm))
+        if outcome.held:
+            log_attempt(m, a, True, sensor=outcome.reason, engaged=a.engaged, lifted=a.lifted,
+                        tcp_error_m=round(a.engaged_error_m, 4))
+            return ""
+        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
+        return a.failure[1]
 
     def done(self, script) -> Status:
         m, a = self.mission, self.mission.action
@@ -167,6 +184,12 @@ class Place(ScriptLeaf):
     def plan_failed(self, script, stage, reason) -> Status:
         self.mission.action.failure = (stage, reason)
         return self.fail(stage, reason)
+
+    def failed(self, script, reason) -> Status:
+        a = self.mission.action
+        if a.failure is None or a.failure[0] != "carry":
+            a.failure = ("place", reason)
+        return self.fail(a.failure[0], a.failure[1])
 
 
 class RecoverAttempt(ScriptLeaf):

@@ -45,6 +45,7 @@ class PickAction:
     logged: bool = False
     failure: tuple[str, str] | None = None
     engaged: str = ""  # the tool sensors' reading after engaging
+    lifted: str = ""  # the tool sensors' reading after the lift
     engaged_error_m: float = 0.0  # [m] measured TCP vs the planned pose after the approach
 
 

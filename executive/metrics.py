@@ -20,7 +20,7 @@ def failure_kind(stage: str, reason: str) -> str:
         return "ik"
     if stage in ("plan", "timing"):
         return "plan"
-    if stage == "verify":
+    if stage in ("verify", "carry"):
         return "seal" if "seal" in reason or "vacuum" in reason else "slip"
     return "other"
 

@@ -124,3 +124,20 @@ def test_leaf_factory_must_name_leaves_right():
 
     with pytest.raises(ValueError, match="made 'Oops' for 'Retract'"):
         create_mission_tree(Wrong())
+
+
+def test_script_check_step_fails_the_script_with_its_reason():
+    """A Check between robot steps (Place reads the tool sensors over the bin before releasing): an
+    empty verdict lets the script go on, any other text fails it with that reason."""
+    from types import SimpleNamespace
+
+    from behaviors.base import Check, Script, ScriptRunner
+
+    calls = []
+    ok = ScriptRunner(SimpleNamespace(backend=None), Script([Check(lambda: calls.append(1) or "", label="a"),
+                                                            Check(lambda: calls.append(2) or "", label="b")]))
+    assert ok.advance() is Status.SUCCESS and calls == [1, 2]
+    bad = ScriptRunner(SimpleNamespace(backend=None), Script([Check(lambda: "slip: dropped on the way", label="over the bin"),
+                                                             Check(lambda: calls.append(3) or "", label="never")]))
+    assert bad.advance() is Status.FAILURE
+    assert bad.reason == "over the bin: slip: dropped on the way" and 3 not in calls
