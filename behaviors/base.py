@@ -58,10 +58,13 @@ class JobLeaf(MissionLeaf):
 # ------------------------------------------------------------------------------------------------
 @dataclass
 class Move:
-    """Start these trajectories (one per arm, together); done when every arm has stopped."""
+    """Start these trajectories (one per arm, together); done when every arm has stopped. ``watch()``,
+    when given, is called at every poll while they run: a non-empty text stops the arms (a braked stop)
+    and fails the script with that reason (e.g. the object fell out of the tool on the way)."""
 
     trajectories: list[Trajectory]
     label: str = "move"
+    watch: Callable[[], str] | None = None
 
 
 @dataclass
@@ -142,7 +145,14 @@ class ScriptRunner:
     def _done(self, step) -> tuple[bool, str]:
         b = self.mission.backend
         if isinstance(step, Move):
-            return self._moved(step.trajectories)
+            done, why = self._moved(step.trajectories)
+            if not done and step.watch is not None:
+                why = step.watch()
+                if why:
+                    for traj in step.trajectories:
+                        b.stop(traj.arm)
+                    return True, why
+            return done, why
         if isinstance(step, ToolCommand):
             return (not b.tool(step.arm).busy) or b.time_s >= self._t_end - 1e-9, ""
         if isinstance(step, Check):

@@ -157,19 +157,53 @@ class Place(ScriptLeaf):
                                       speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **where), "place")
             if last.success:
                 release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
-                return Script([Move([last.trajectory], label="to bin"),
+                return Script([Move([last.trajectory], label="to bin", watch=self._watch_carry),
                                Check(self._still_holding, label="over the bin"),
                                ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                                Wait(m.cfg.mission.release_wait_s, label="drop")])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def initialise(self) -> None:
+        super().initialise()
+        self._held_over_bin = False  # the last look during the carry saw the object held above the bin
+
+    def _over_bin(self) -> bool:
+        """Whether the tool is above the arm's bin (within its walls, seen from above)."""
+        m, a = self.mission, self.mission.action
+        d = m.cfg.world.dropoff
+        centre = np.asarray(getattr(d, a.arm), float)
+        xy = m.backend.T_world_tcp(a.arm)[:2, 3]
+        return bool(np.all(np.abs(xy - centre) <= 0.5 * np.asarray(d.bin_size[:2], float)))
+
+    def _watch_carry(self) -> str:
+        """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
+        attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        if a.logged:
+            return ""
+        outcome = read_pick(m.backend.tool(a.arm))
+        if outcome.held:
+            self._held_over_bin = self._over_bin()
+            return ""
+        if self._over_bin():
+            log_attempt(m, a, True, sensor=f"released over the bin early ({outcome.reason})", engaged=a.engaged,
+                        lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4))
+            return ""
+        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
+        return a.failure[1]
 
     def _still_holding(self) -> str:
         """The tool sensors over the bin, before the release: the attempt's outcome."""
         from robot.backends.outcome import read_pick
 
         m, a = self.mission, self.mission.action
+        if a.logged:
+            return ""
         outcome = read_pick(m.backend.tool(a.arm))
-        if outcome.held:
+        # Lost since the last look, which saw it held over the bin: it fell into the bin.
+        if outcome.held or self._held_over_bin:
             log_attempt(m, a, True, sensor=outcome.reason, engaged=a.engaged, lifted=a.lifted,
                         tcp_error_m=round(a.engaged_error_m, 4))
             return ""
