@@ -209,6 +209,7 @@ proposals:
     nms_distance: 0.01             # [m]
     nms_angle_deg: 30.0
     max_proposals: 300
+    max_lever: 0.025               # [m] suctions farther from the object's centroid are dropped (a 0.4 kg book peels off a 10 mm cup held 15 N beyond ~3 cm, less while it accelerates); 0: keep all
   push:
     center: null                   # [m] null: the table centre
     protect_distance: 0.02         # [m]

@@ -246,6 +246,7 @@ class AnalyticScorer(Scorer):
             suctions, point_suction = propose_suctions(pts, normals, seg.labels, scfg, self.suction, rng,
                                                        obs.xyz_image, obs.K, obs.T_world_camera, tree,
                                                        seg.dense_points, seg.dense_labels)
+            suctions = within_lever(suctions, seg, self.pcfg.suction.max_lever)
         times["suction"] = _ms(t)
         t = time.perf_counter()
         pushes: tuple[PushProposal, ...] = ()
@@ -296,6 +297,18 @@ class AnalyticScorer(Scorer):
         return propose_pushes(obs.points, seg.labels, seg.table_height(obs.points), seg.instances, options, tools, reachable,
                               self.pcfg.push, table.x_range, table.y_range, seg.table_offset / max(seg.table_normal[2], 1e-6),
                               project)
+
+
+def within_lever(suctions: SuctionProposals, seg: Segmentation, max_lever: float) -> SuctionProposals:
+    """The suctions within ``max_lever`` [m] (horizontally) of their instance's centroid: the cup holds
+    the object's weight against its moment about the cup, and a far-off cup peels the object off
+    (0: all of them). An object left without suctions is pushed, or taken by the other tool."""
+    if max_lever <= 0.0 or len(suctions) == 0:
+        return suctions
+    centres = {inst.id: np.asarray(inst.centroid, float)[:2] for inst in seg.instances}
+    c = np.array([centres.get(int(i), (np.inf, np.inf)) for i in suctions.instance], dtype=float)
+    lever = np.linalg.norm(suctions.T_world_tcp[:, :2, 3] - c, axis=1)
+    return suctions.take(np.flatnonzero(lever <= max_lever))
 
 
 def _ms(t0: float) -> float:
