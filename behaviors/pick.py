@@ -146,13 +146,19 @@ class Place(ScriptLeaf):
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
         last = None
-        # First the drop-off configuration on the home branch (a short, tame swing), then tool poses over
-        # the bin at a few yaws; each with the held object as an obstacle, then without it.
+        # First a straight tool line to the release point, the tool's orientation kept (the object is
+        # carried as it was lifted, the arm stays on its branch); then the drop-off configuration on the
+        # home branch; then tool poses over the bin at a few yaws. Each with the held object as an
+        # obstacle, then without it.
+        T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+        stroke = np.array([x, y, d.release_height]) - T_now[:3, 3]
         q_drop = m.drop_configuration(a.arm)
-        goals = ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        goals = ([("stroke", stroke)] + ([("q", q_drop)] if q_drop is not None else [])
+                 + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)])
         tries = [(goal, attached) for attached in (a.attached, None) for goal in goals]
         for (kind, goal), attached in tries:
-            where = {"q_goal": goal} if kind == "q" else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])}
+            where = ({"stroke": goal} if kind == "stroke" else {"q_goal": goal} if kind == "q"
+                     else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])})
             last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached,
                                       speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **where), "place")
             if last.success:
