@@ -145,28 +145,45 @@ class Place(ScriptLeaf):
         q = m.q_full()
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
-        last = None
-        # First a straight tool line to the release point, the tool's orientation kept (the object is
-        # carried as it was lifted, the arm stays on its branch); then the drop-off configuration on the
-        # home branch; then tool poses over the bin at a few yaws. Each with the held object as an
-        # obstacle, then without it.
+        speed = getattr(m.cfg.mission.carry_speed, a.kind)
+        release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
+
+        def script(moves) -> Script:
+            return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
+                          + [Check(self._still_holding, label="over the bin"),
+                             ToolCommand(a.arm, release, label="release", timeout_s=2.0),
+                             Wait(m.cfg.mission.release_wait_s, label="drop")])
+
+        # First straight tool lines, the tool's orientation kept (the object is carried as it was lifted,
+        # the arm stays on its branch): up to the release height, then across to above the bin.
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
-        stroke = np.array([x, y, d.release_height]) - T_now[:3, 3]
+        up = max(0.0, d.release_height - T_now[2, 3])
+        lines, q_line = [], q
+        for stroke, purpose in ((np.array([0.0, 0.0, up]), "place-up"), (np.array([x - T_now[0, 3], y - T_now[1, 3], 0.0]), "place")):
+            if np.linalg.norm(stroke) < 0.005:
+                continue
+            res = m.plan(PlanRequest(a.arm, q_line, stroke=stroke, cloud=cloud, exclude=a.exclude, attached=a.attached,
+                                     speed=speed, seed=m.seed), purpose)
+            if not res.success:
+                lines = None
+                break
+            lines.append(res.trajectory)
+            q_line = q_line.copy()
+            q_line[m.robot.q_indices(a.arm)] = res.trajectory.q[-1]
+        if lines:
+            return script(lines)
+        # Then a free path to the drop-off configuration on the home branch, then to tool poses over
+        # the bin at a few yaws; each with the held object as an obstacle, then without it.
+        last = None
         q_drop = m.drop_configuration(a.arm)
-        goals = ([("stroke", stroke)] + ([("q", q_drop)] if q_drop is not None else [])
-                 + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)])
-        tries = [(goal, attached) for attached in (a.attached, None) for goal in goals]
-        for (kind, goal), attached in tries:
-            where = ({"stroke": goal} if kind == "stroke" else {"q_goal": goal} if kind == "q"
+        goals = ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        for (kind, goal), attached in [(goal, attached) for attached in (a.attached, None) for goal in goals]:
+            where = ({"q_goal": goal} if kind == "q"
                      else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])})
-            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached,
-                                      speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **where), "place")
+            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached, speed=speed, seed=m.seed,
+                                      **where), "place")
             if last.success:
-                release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
-                return Script([Move([last.trajectory], label="to bin", watch=self._watch_carry),
-                               Check(self._still_holding, label="over the bin"),
-                               ToolCommand(a.arm, release, label="release", timeout_s=2.0),
-                               Wait(m.cfg.mission.release_wait_s, label="drop")])
+                return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
 
     def initialise(self) -> None:
