@@ -140,7 +140,7 @@ class MissionOver(MissionLeaf):
         tracked = m.perception.tracked if m.perception is not None else {}
         active = [o for o in tracked.values() if not o.given_up]
         if not active and tracked and m.attempts < m.budget:
-            revived = m.tracker.revive()
+            revived = m.tracker.revive(m.cfg.mission.max_revivals)
             if revived:
                 m.log.emit("give_up", revived=len(revived), reason="taken up again: the scene changed since they were given up")
                 active = revived

@@ -23,6 +23,8 @@ from robot.transforms import T_inv, make_T, rot_z
 
 #: [m] smallest half extent of a held object's collision box
 MIN_HALF_EXTENT = 0.004
+#: [m] around a pose exact IK could not reach, the reachability map is not trusted (for pushes)
+FAILED_REACH_RADIUS = 0.03
 
 
 @dataclass
@@ -275,8 +277,8 @@ class SelectPush(JobLeaf):
             T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
             ok = m.reach.reachable(arm, T)
             for F in failed[arm]:
-                same = (np.linalg.norm(T[:, :3, 3] - F[:3, 3], axis=1) < 0.005) & (np.einsum("nij,ij->n", T[:, :3, :3], F[:3, :3]) > 2.9)
-                ok &= ~same
+                # Exact IK failed here: the map is wrong about this neighbourhood, whatever the tool's turn.
+                ok &= np.linalg.norm(T[:, :3, 3] - F[:3, 3], axis=1) >= FAILED_REACH_RADIUS
             return ok
 
         return reachable

@@ -181,7 +181,7 @@ proposals:
     top_down: true
     max_approach_tilt_deg: 45.0
     friction: 0.5                  # conservative against the simulator's 0.8
-    width_margin: 0.005            # [m] per side
+    width_margin: 0.003            # [m] per side (the fingers open to the contact width + 2x this: objects up to 44 mm fit the 50 mm gripper)
     min_clearance: 0.002           # [m] per side
     table_clearance: 0.003         # [m] fingertips over the table (a 10 mm pen: contacts 1.5 mm inside the pad tips)
     approach_distance: 0.05        # [m]
@@ -239,6 +239,7 @@ mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
   ik_time_budget_ms: 150.0         # [ms] IK time ceiling of the mission's plans (planning.ik.time_budget_ms if larger); rarely reached:
   ik_max_starts: 32                # [-] IK starts per pose in the mission's plans: ~25 ms on an idle 2-core machine, and the same result on a busy one
+  max_revivals: 2                  # times a given-up object is taken up again once nothing else is left (the scene changed around it)
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes

@@ -193,7 +193,7 @@ def _ring(rng):
 
 
 def _perforated_box(rng):
-    sx, sy, h = _u(rng, 0.04, 0.048), _u(rng, 0.055, 0.09), _u(rng, 0.03, 0.045)
+    sx, sy, h = _u(rng, 0.034, 0.042), _u(rng, 0.055, 0.09), _u(rng, 0.03, 0.045)  # narrow side within the gripper opening less its margins
     wall = 0.003
     parts = [
         shapes.box([sx, sy, wall], [0.0, 0.0, wall / 2]),  # floor
@@ -252,7 +252,7 @@ FAMILIES: tuple[Family, ...] = (
            kinds=(
                Kind("basket", "60-100 x 50-80 x 30-50 mm, open top, 3-4 mm bars", (0.03, 0.10), _basket),
                Kind("ring", "outer r 18-35 mm, rim 5-10 mm, 6-15 mm high", (0.01, 0.06), _ring),
-               Kind("perforated_box", "40-48 x 55-90 x 30-45 mm, perforated lid", (0.03, 0.12), _perforated_box),
+               Kind("perforated_box", "34-42 x 55-90 x 30-45 mm, perforated lid", (0.03, 0.12), _perforated_box),
            )),
     Family("medium", "cubes, blocks, cans, bottles lying down: both tools can pick them",
            graspable=True, suctionable=True, porous=False, friction=(0.5, 1.0), rgba=(0.95, 0.7, 0.15),
