@@ -85,12 +85,13 @@ class ObjectTracker:
         obj.given_up_reason = reason
 
     def revive(self, max_revivals: int = 1) -> list[TrackedObject]:
-        """Take up again the objects of the latest step given up for failed attempts or for lack of
-        an action (not those that used up their pushes), at most ``max_revivals`` times each: the
-        scene around them has changed since. Returns them."""
+        """Take up again the objects of the latest step given up for lack of an action (at most
+        ``max_revivals`` times each) or for failed attempts (once: each retry costs attempts), not those
+        that used up their pushes: the scene around them has changed since. Returns them."""
         out = []
         for o in self.objects:
-            if o.seen == self.step and o.given_up and o.given_up_reason != "push_limit" and o.revived < max_revivals:
+            limit = min(1, max_revivals) if o.given_up_reason == "failures" else max_revivals
+            if o.seen == self.step and o.given_up and o.given_up_reason != "push_limit" and o.revived < limit:
                 o.given_up, o.given_up_reason = False, ""
                 o.revived += 1
                 o.failed_attempts = 0

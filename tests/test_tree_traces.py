@@ -141,3 +141,22 @@ def test_script_check_step_fails_the_script_with_its_reason():
                                                              Check(lambda: calls.append(3) or "", label="never")]))
     assert bad.advance() is Status.FAILURE
     assert bad.reason == "over the bin: slip: dropped on the way" and 3 not in calls
+
+
+def test_tracker_revives_given_up_objects_by_reason():
+    """Once nothing else is left: objects given up for lack of an action come back up to
+    ``max_revivals`` times, those given up after failed attempts once, those out of pushes never."""
+    import numpy as np
+
+    from executive.tracking import ObjectTracker
+
+    tracker = ObjectTracker(0.04)
+    objs = tracker.update({0: np.array([0.3, 0.0, 0.02]), 1: np.array([0.4, 0.2, 0.02]), 2: np.array([0.4, -0.2, 0.02])})
+    reasons = {0: "no_action", 1: "failures", 2: "push_limit"}
+    revived = []
+    for _ in range(3):
+        for i, why in reasons.items():
+            if not objs[i].given_up:
+                tracker.give_up(objs[i], why)
+        revived.append(sorted(next(k for k, o in objs.items() if o is r) for r in tracker.revive(2)))
+    assert revived == [[0, 1], [0], []]
