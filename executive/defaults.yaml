@@ -243,7 +243,7 @@ mission:
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes
-  gripper_preopen_margin: 0.0      # [m] fingers open this much wider than the proposal (its width already has the collision-tested margins)
+  gripper_preopen_margin: 0.003    # [m] fingers open this much wider than the proposal (which has the collision-tested margins), up to the 50 mm maximum: slack for perception error
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
