@@ -542,8 +542,51 @@ class InferenceConfig:
 
 
 @dataclass(frozen=True)
+class DatasetConfig:
+    """``pgs dataset``: random settled library scenes, noisy sensor captures, dense labels from the meshes.
+
+    Each scene draws its object count uniformly from ``objects`` [min, max]; a scene is in the test
+    split when a hash of its seed falls in the ``test_fraction`` share (stable as scenes are added).
+    """
+
+    objects: tuple[int, int]  # [min, max] objects per scene
+    test_fraction: float  # share of the scenes held out for ``pgs eval``
+    noise: bool  # the sensor's noise model on the captures (world.camera.noise)
+    suction_wrench: bool  # suction target scores = seal x wrench score (SuctionNet's quality), else the seal score
+
+    def __post_init__(self):
+        _check(len(self.objects) == 2 and 1 <= self.objects[0] <= self.objects[1] <= 60, "objects",
+               f"needs [min, max] with 1 <= min <= max <= 60, got {list(self.objects)}")
+        _check(0.0 < self.test_fraction < 1.0, "test_fraction", f"must be in (0, 1), got {self.test_fraction}")
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """``pgs eval``: how predicted grasps and suctions are checked against the scene meshes.
+
+    A grasp's contacts are the extreme surface samples (``sample_spacing_m`` apart) along the closing
+    axis inside the pads' closing region, their normals the mean of the samples within
+    ``contact_band_m`` of each extreme; its minimum friction is tan of the larger angle between the
+    closing axis and the inward contact normals (inf when it collides, grasps nothing or two objects).
+    A suction's quality is the seal score on the mesh samples times a wrench score
+    ``max(0, 1 - m g d / (F_hold r_cup))`` (``d`` [m]: the centre of mass's distance from the cup axis).
+    """
+
+    sample_spacing_m: float  # [m] surface samples of the meshes for the checks
+    contact_band_m: float  # [m]
+    wrench: bool  # multiply the suction quality by the wrench score (SuctionNet's seal x wrench)
+    top_k: int  # predictions per scene the AP counts (GraspNet / SuctionNet: 50)
+
+    def __post_init__(self):
+        _check(0.0005 <= self.sample_spacing_m <= 0.01, "sample_spacing_m", f"must be in [0.0005, 0.01] m, got {self.sample_spacing_m}")
+        _check(0.0 < self.contact_band_m <= 0.01, "contact_band_m", f"must be in (0, 0.01] m, got {self.contact_band_m}")
+        _check(1 <= self.top_k <= 1000, "top_k", f"must be in [1, 1000], got {self.top_k}")
+
+
+@dataclass(frozen=True)
 class NetworkConfig:
-    """The learned PGS scorer: sizes, bin coding, losses, training and inference settings."""
+    """The learned PGS scorer: sizes, bin coding, losses, training and inference settings, and the
+    data set builder's and evaluation's settings."""
 
     bins: BinsConfig
     prehensile: PrehensileNetConfig
@@ -554,6 +597,8 @@ class NetworkConfig:
     train_segmentation: TrainConfig
     inference: InferenceConfig
     device: DeviceName  # where training and inference run
+    dataset: DatasetConfig
+    eval: EvalConfig
 # --- end network ---
 
 

@@ -331,4 +331,9 @@ network:
   # num_threads 1: on the shared 2-core machine 2 torch threads ran 0.3 s idle but 3-5 s under a load of
   # 4 (threads spinning against each other), 1 thread 0.5-0.7 s (benchmarks/pgsnet_inference.py)
   device: cpu                      # cpu | cuda
+  # `pgs dataset`: random settled library scenes (robot.scene), noisy captures, dense labels from the
+  # meshes (perception/labels.py); test split by a hash of each scene's seed
+  dataset: {objects: [6, 14], test_fraction: 0.15, noise: true, suction_wrench: true}
+  # `pgs eval`: predicted grasps / suctions checked on the scene meshes (perception/pgsnet/ground_truth.py)
+  eval: {sample_spacing_m: 0.002, contact_band_m: 0.002, wrench: true, top_k: 50}
 # --- end network ---

@@ -131,7 +131,8 @@ def gripper_in_collision(
     half_y = np.maximum(hy if housing else 0.0, opening / 2 + geom.pad_thickness if fingers else 0.0)
     half_x = max(hx if housing else 0.0, geom.pad_half_width if fingers else 0.0)
     centres = T[:, :3, :3] @ np.array([0.0, 0.0, 0.5 * (z0 + z1)]) + T[:, :3, 3]
-    radius = np.sqrt(half_x**2 + half_y**2 + (0.5 * (z1 - z0)) ** 2)
+    # one radius per hand (a housing-only test has a scalar one: without the broadcast only hand 0 was tested)
+    radius = np.broadcast_to(np.sqrt(half_x**2 + half_y**2 + (0.5 * (z1 - z0)) ** 2), (n,))
     bad_total = np.zeros(n, dtype=bool)
     # Balls of different radii per hand: query in groups of equal opening to keep one call each.
     for r in np.unique(np.round(radius, 4)):

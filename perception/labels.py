@@ -97,6 +97,22 @@ def surface_samples(meshes_world: Sequence[trimesh.Trimesh], spacing: float, rng
     return np.vstack(pts), np.vstack(nrm), np.concatenate(obj)
 
 
+def _near_visible(points: np.ndarray, owner: np.ndarray, cloud: np.ndarray, point_object: np.ndarray,
+                  radius: float) -> np.ndarray:
+    """(n,) whether any of ``points`` (n, k, 3) lies within ``radius`` [m] of a visible cloud point of
+    object ``owner`` (n,) (``point_object``: the object index of each cloud point, -1 none)."""
+    out = np.zeros(len(points), dtype=bool)
+    cloud, point_object = np.asarray(cloud), np.asarray(point_object)
+    for k in np.unique(owner):
+        mine = np.flatnonzero(owner == k)
+        vis = cloud[point_object == k]
+        if len(vis) == 0 or len(mine) == 0:
+            continue
+        d, _ = cKDTree(vis).query(points[mine].reshape(-1, 3), k=1, distance_upper_bound=radius * (1 + 1e-9) + 1e-12)
+        out[mine] = np.isfinite(d).reshape(len(mine), -1).any(axis=1)
+    return out
+
+
 def mesh_antipodal_grasps(mesh_world: trimesh.Trimesh, obj: int, cfg: ProposalsConfig, geom: GripperGeometry,
                           rng: np.random.Generator) -> GraspProposals:
     """Antipodal grasp candidates on one mesh (world frame), before any collision test."""
@@ -166,8 +182,14 @@ def grasp_labels(
     cfg: ProposalsConfig,
     geom: GripperGeometry,
     rng: np.random.Generator,
+    visible_only: bool = False,
 ) -> GraspLabels:
-    """Collision-filtered antipodal grasps on the meshes, projected onto the visible cloud (see module doc)."""
+    """Collision-filtered antipodal grasps on the meshes, projected onto the visible cloud (see module doc).
+
+    ``visible_only``: collision-test only the candidates with a contact within ``label_radius`` of a
+    visible point of their object (the others cannot label a point): the per-point labels are the same,
+    ``grasps`` then holds only those (what a dataset builder needs, several times faster in clutter).
+    """
     world = place_meshes(meshes, T_world_object)
     scene_pts, _, scene_obj = surface_samples(world, cfg.labels.scene_spacing, rng)
     tree = cKDTree(scene_pts)
@@ -176,6 +198,10 @@ def grasp_labels(
     if found:
         cand = GraspProposals(*(np.concatenate([getattr(f, name) for f in found]) for name in
                                 ("T_world_tcp", "width", "contact_width", "score", "instance", "contacts")))
+        if visible_only:
+            cand = cand.take(np.flatnonzero(_near_visible(cand.contacts, cand.instance, cloud, point_object,
+                                                          cfg.labels.label_radius)))
+    if found and len(cand):
         corners = np.stack([geom.low_corners(o) for o in cand.width])
         z = (np.einsum("nij,nkj->nki", cand.T_world_tcp[:, :3, :3], corners) + cand.T_world_tcp[:, None, :3, 3])[..., 2]
         free = np.all(z >= cfg.grasp.table_clearance - 1e-9, axis=1)
@@ -216,8 +242,13 @@ def suction_labels(
     geom: SuctionGeometry,
     rng: np.random.Generator,
     porous: Sequence[bool] | None = None,
+    visible_only: bool = False,
 ) -> SuctionLabels:
-    """Seal-score labels on dense mesh samples, projected onto the visible cloud (see module doc)."""
+    """Seal-score labels on dense mesh samples, projected onto the visible cloud (see module doc).
+
+    ``visible_only``: score only the samples within ``label_radius`` of a visible point of their object
+    (the others cannot label a point; their ``sample_score`` is 0): the per-point labels are the same.
+    """
     scfg = cfg.suction
     world = place_meshes(meshes, T_world_object)
     pts, nrm, obj = surface_samples(world, cfg.labels.suction_spacing, rng)
@@ -228,7 +259,13 @@ def suction_labels(
         return project_ring_cloud(tree, pts, obj, c, a, cl, r, n, rho, scfg.ring_max_depth)
 
     approach = -nrm
-    score = seal_scores(projector, pts, approach, obj, geom.cup_radius, scfg).score
+    if visible_only:
+        need = np.flatnonzero(_near_visible(pts[:, None], obj, cloud, point_object, cfg.labels.label_radius))
+        score = np.zeros(len(pts))
+        if len(need):
+            score[need] = seal_scores(projector, pts[need], approach[need], obj[need], geom.cup_radius, scfg).score
+    else:
+        score = seal_scores(projector, pts, approach, obj, geom.cup_radius, scfg).score
     if porous is not None:
         score[np.asarray(porous, dtype=bool)[obj]] = 0.0
     e1, e2 = orthonormal_basis(approach)

@@ -12,4 +12,7 @@ MODULES = [
     "propose",
     "plan",
     "mission",
+    "dataset",
+    "train",
+    "evaluate",
 ]

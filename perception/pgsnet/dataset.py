@@ -28,6 +28,7 @@ Targets of non-positive points are ignored (any finite value). The angle convent
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -82,7 +83,7 @@ def validate_sample(arrays: dict, where: str = "sample") -> None:
 
 
 def write_sample(path: str | Path, arrays: dict) -> Path:
-    """Validate and write a sample (dtypes cast to the format's)."""
+    """Validate and write a sample (dtypes cast to the format's), atomically."""
     out = {"format_version": np.asarray(FORMAT_VERSION)}
     for key, (_, dt) in {**PREHENSILE_KEYS, **SEGMENTATION_KEYS}.items():
         if key in arrays:
@@ -92,7 +93,10 @@ def write_sample(path: str | Path, arrays: dict) -> Path:
     validate_sample(out, str(path))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(path, **out)
+    tmp = path.with_name(path.name + ".partial")  # atomic: a reader never sees half a file
+    with open(tmp, "wb") as f:
+        np.savez_compressed(f, **out)
+    os.replace(tmp, path)
     return path
 
 

@@ -1,0 +1,66 @@
+"""``pgs train prehensile|segmentation``: train one of the PGS models on a data set.
+
+Wraps ``perception.pgsnet.train``: a progress bar, checkpoints every ``checkpoint_every`` steps and
+each epoch (a second call with the same ``--out`` resumes), ``metrics_<kind>.csv``, ``loss_<kind>.png``
+and the model ``<kind>.pt`` that ``--scorer learned --model DIR`` and ``pgs eval --model DIR`` load.
+``--data`` is a directory built by ``pgs dataset`` (its ``train/`` split is used) or any directory of
+``.npz`` samples.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from executive.commands.common import UsageError, add_common, config_from_args
+
+KINDS = ("prehensile", "segmentation")
+
+
+def training_files_dir(data: Path) -> Path:
+    """The directory whose samples train a model: ``DATA/train`` of a built data set, else ``DATA``."""
+    if not data.is_dir():
+        raise UsageError(f"--data: {data} is not a directory (build one with pgs dataset)")
+    if (data / "manifest.json").exists():
+        train = data / "train"
+        if not any(train.glob("*.npz")):
+            raise UsageError(f"--data: {data} has no training scenes in train/ (its scenes are all in test/; build more)")
+        return train
+    if not any(data.rglob("*.npz")):
+        raise UsageError(f"--data: {data} holds no .npz samples (build a data set with pgs dataset)")
+    return data
+
+
+def cmd_train(args) -> int:
+    from perception.pgsnet.dataset import SampleFormatError
+    from perception.pgsnet.train import TrainingError, train_prehensile, train_segmentation
+
+    cfg = config_from_args(args)
+    if args.kind not in KINDS:
+        raise UsageError(f"model {args.kind!r} is not valid (valid: {', '.join(KINDS)})")
+    if args.iterations is not None and args.iterations < 1:
+        raise UsageError(f"--iterations: must be at least 1, got {args.iterations}")
+    if args.device is not None and args.device not in ("cpu", "cuda"):
+        raise UsageError(f"--device: {args.device!r} is not valid (valid: cpu, cuda)")
+    data = training_files_dir(args.data)
+    fn = train_prehensile if args.kind == "prehensile" else train_segmentation
+    try:
+        summary = fn(data, args.out, cfg, device=args.device, seed=args.seed, progress=not args.quiet,
+                     iterations=args.iterations)
+    except (TrainingError, SampleFormatError) as e:
+        raise UsageError(str(e)) from None
+    val = summary.get("val", {})
+    val_s = f", validation loss {val['total']:.4f}" if "total" in val else ""
+    print(f"{args.kind}: {summary['iterations']} iterations, {summary['epochs']} epochs on {summary['train_files']} scenes "
+          f"({summary['val_files']} for validation){val_s}; model {Path(args.out) / (args.kind + '.pt')}")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("train", help="train the PGS prehensile or segmentation model", description=__doc__.splitlines()[0])
+    p.add_argument("kind", metavar="MODEL", help=f"one of {', '.join(KINDS)}")
+    add_common(p, out=True, out_required=True)
+    p.add_argument("--data", type=Path, required=True, help="data set directory (pgs dataset) or a directory of .npz samples")
+    p.add_argument("--device", default=None, help="cpu | cuda (default: network.device)")
+    p.add_argument("--iterations", type=int, default=None, help="optimizer steps in all (default: the config's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_train)
