@@ -2,7 +2,7 @@
 
 One synthetic scene (perception.pgsnet.synthetic: boxes and cylinders on the shipped 0.36 x 1.20 m
 table, the overhead camera's 1032 x 772 XYZ image, a 16,384-point cloud) goes through
-``LearnedScorer.score``: geometry plan (fpsample FPS + cKDTree ball queries), the PointNet++ grasp +
+``LearnedScorer.predict``: geometry plan (fpsample FPS + cKDTree ball queries), the PointNet++ grasp +
 suction network, decoding + pose NMS, the U-Net on the XYZ image subsampled by the configured stride
 (4: 258 x 193, padded to 272 x 208), mean shift, and the label transfer back to 1032 x 772 and to
 the cloud.
@@ -88,11 +88,11 @@ def main(argv=None) -> dict:
         torch.set_num_threads(threads)
         load_before = os.getloadavg()
         for _ in range(3):  # warm-up (allocator, oneDNN primitives)
-            scorer.score(capture)
+            scorer.predict(capture)
         totals, parts = [], []
         for _ in range(args.repeats):
             t = time.perf_counter()
-            props = scorer.score(capture)
+            props = scorer.predict(capture)
             totals.append(time.perf_counter() - t)
             parts.append(props.timings_ms)
         load_after = os.getloadavg()

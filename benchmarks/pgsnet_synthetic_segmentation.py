@@ -84,7 +84,7 @@ def main(argv=None) -> dict:
         scorer = LearnedScorer(models)
         per_scene = []
         for sample, sc in test:
-            props = scorer.score({"cloud": sc.cloud, "xyz_world": sc.xyz_world, "valid": sc.valid,
+            props = scorer.predict({"cloud": sc.cloud, "xyz_world": sc.xyz_world, "valid": sc.valid,
                                   "cloud_pixel": sc.cloud_pixel})
             per_scene.append(overlap_prf(props.instance_map, sample["instance"]))
         args.out.parent.mkdir(parents=True, exist_ok=True)

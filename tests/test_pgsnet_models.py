@@ -150,7 +150,7 @@ def test_scorer_on_the_overfit_models(trained, tiny, scene, tmp_path):
     with torch.no_grad():
         torch.testing.assert_close(models.prehensile(plan)["grasp"]["logit"], pre(plan)["grasp"]["logit"])
     scorer = LearnedScorer(models)
-    props = scorer.score({"cloud": sc.cloud, "xyz_world": sc.xyz_world, "valid": sc.valid, "cloud_pixel": sc.cloud_pixel})
+    props = scorer.predict({"cloud": sc.cloud, "xyz_world": sc.xyz_world, "valid": sc.valid, "cloud_pixel": sc.cloud_pixel})
     assert len(props.grasp_poses) > 0 and len(props.suction_poses) > 0
     assert np.all(np.diff(props.grasp_scores) <= 0) and len(props.grasp_poses) <= tiny.inference.max_grasps
     assert np.all((props.grasp_widths > 0) & (props.grasp_widths <= tiny.bins.width_range_m[1] + 0.01))
@@ -168,5 +168,5 @@ def test_scorer_on_the_overfit_models(trained, tiny, scene, tmp_path):
     assert set(js) == {"grasps", "suctions", "instances", "pushes"}
     assert len(js["grasps"][0]["pose"]["quat"]) == 4 and isinstance(js["grasps"][0]["width"], float)
     # without cloud_pixel, cloud points are matched to the labelled pixels in 3-D
-    props2 = scorer.score({"cloud": sc.cloud, "xyz_world": sc.xyz_world})
+    props2 = scorer.predict({"cloud": sc.cloud, "xyz_world": sc.xyz_world})
     assert len(props2.instances) == len(props.instances)

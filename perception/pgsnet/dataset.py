@@ -74,12 +74,14 @@ def _check_arrays(arrays: dict, spec: dict, where: str) -> None:
                     raise SampleFormatError(f"{where}: {key} has shape {a.shape}, inconsistent with the other arrays")
 
 
-def validate_sample(arrays: dict, where: str = "sample") -> None:
-    """Raise SampleFormatError unless ``arrays`` is a complete version-1 sample."""
+def validate_sample(arrays: dict, where: str = "sample", parts: tuple[str, ...] = ("prehensile", "segmentation")) -> None:
+    """Raise SampleFormatError unless ``arrays`` is a complete version-1 sample (of the ``parts`` asked for)."""
     if int(np.asarray(arrays.get("format_version", -1))) != FORMAT_VERSION:
         raise SampleFormatError(f"{where}: format_version must be {FORMAT_VERSION}")
-    _check_arrays(arrays, PREHENSILE_KEYS, where)
-    _check_arrays(arrays, SEGMENTATION_KEYS, where)
+    if "prehensile" in parts:
+        _check_arrays(arrays, PREHENSILE_KEYS, where)
+    if "segmentation" in parts:
+        _check_arrays(arrays, SEGMENTATION_KEYS, where)
 
 
 def write_sample(path: str | Path, arrays: dict) -> Path:
@@ -100,14 +102,20 @@ def write_sample(path: str | Path, arrays: dict) -> Path:
     return path
 
 
-def read_sample(path: str | Path) -> dict:
-    """The validated arrays of a sample file."""
+def read_sample(path: str | Path, parts: tuple[str, ...] = ("prehensile", "segmentation")) -> dict:
+    """The validated arrays of a sample file; ``parts``: read only the prehensile (cloud) or the
+    segmentation (image) arrays (the archive decompresses each key on access)."""
+    keys = {"format_version", "cloud_pixel"}
+    if "prehensile" in parts:
+        keys |= set(PREHENSILE_KEYS)
+    if "segmentation" in parts:
+        keys |= set(SEGMENTATION_KEYS)
     try:
         with np.load(path) as z:
-            arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError) as e:
+            arrays = {k: z[k] for k in z.files if k in keys}
+    except (OSError, ValueError, EOFError) as e:
         raise SampleFormatError(f"{path}: cannot read sample ({e})") from None
-    validate_sample(arrays, str(path))
+    validate_sample(arrays, str(path), parts)
     return arrays
 
 
@@ -217,7 +225,7 @@ class PrehensileDataset(Dataset):
         return len(self.files)
 
     def __getitem__(self, i: int):
-        arrays = read_sample(self.files[i])
+        arrays = read_sample(self.files[i], ("prehensile",))
         rng = np.random.default_rng([self.seed, self.epoch, i]) if self.augment else None
         arrays = resample_points(arrays, self.net_cfg.num_points, rng)
         start = 0
@@ -277,5 +285,5 @@ class SegmentationDataset(Dataset):
         return len(self.files)
 
     def __getitem__(self, i: int) -> dict:
-        arrays = read_sample(self.files[i])
+        arrays = read_sample(self.files[i], ("segmentation",))
         return {k: torch.from_numpy(v) for k, v in segmentation_inputs(arrays, self.seg_cfg).items()}

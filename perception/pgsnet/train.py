@@ -90,12 +90,20 @@ def save_model(path: str | Path, kind: str, model: torch.nn.Module, ncfg: Networ
     return path
 
 
+def _with_defaults(stored: dict) -> dict:
+    """A stored network config with the sections and keys it predates taken from the shipped defaults
+    (a model trained before a setting existed still loads; its own values always win)."""
+    from executive.config import _merge, load_config
+
+    return _merge(to_dict(load_config().network), stored)
+
+
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[torch.nn.Module, NetworkConfig, dict]:
     """(model in eval mode, its NetworkConfig, info) of a file written by :func:`save_model`."""
     blob = torch.load(Path(path), map_location="cpu", weights_only=True)
     if blob.get("format") != MODEL_FORMAT or blob.get("kind") not in KINDS:
         raise ValueError(f"{path}: not a PGS model file (format {blob.get('format')}, kind {blob.get('kind')})")
-    ncfg = build(NetworkConfig, blob["network"], "network")
+    ncfg = build(NetworkConfig, _with_defaults(blob["network"]), "network")
     model = build_model(blob["kind"], ncfg)
     model.load_state_dict(blob["state_dict"])
     return model.to(device).eval(), ncfg, blob.get("info", {})
