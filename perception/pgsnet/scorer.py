@@ -197,8 +197,10 @@ class LearnedScorer(Scorer):
 
     # -- segmentation -------------------------------------------------------------------------
     @torch.inference_mode()
-    def segment_image(self, xyz_world: np.ndarray, valid: np.ndarray | None = None) -> dict:
-        """Instance map (H, W) int32 at the input resolution, from the U-Net and mean shift."""
+    def segment_image(self, xyz_world: np.ndarray, valid: np.ndarray | None = None, pixels: np.ndarray | None = None) -> dict:
+        """Instance map (H, W) int32 at the input resolution (0: no object, 1..K), from the U-Net and
+        mean shift; with ``pixels`` (N, 2) (row, col) only those pixels are labelled (``pixel_instance``
+        (N,), the same rule, no full-resolution map: faster)."""
         m, ncfg = self.models.segmentation, self.models.segmentation_cfg
         scfg, ms = ncfg.segmentation, ncfg.meanshift
         t0 = time.perf_counter()
@@ -224,6 +226,11 @@ class LearnedScorer(Scorer):
         H, W = xyz_full.shape[:2]
         rows = np.minimum(np.arange(H) // s, h - 1)
         cols = np.minimum(np.arange(W) // s, w - 1)
+        if pixels is not None:
+            lab = self._transfer_at(np.asarray(pixels, dtype=np.int64), labels_low, ok, xyz_world, xyz_low, valid, s)
+            return {"instance_map": None, "pixel_instance": lab, "instance_map_low": np.where(ok, labels_low, -1),
+                    "xyz_low": xyz_low, "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1),
+                                                       "label_transfer": 1e3 * (time.perf_counter() - t2)}}
         full = np.zeros((H, W), dtype=np.int32)
         if obj.any() and labels_low.any():
             lab_ok = np.where(ok, labels_low, -1)
@@ -245,6 +252,30 @@ class LearnedScorer(Scorer):
         return {"instance_map": full, "instance_map_low": np.where(ok, labels_low, -1), "xyz_low": xyz_low,
                 "timings_ms": {"segmentation_net": 1e3 * (t1 - t0), "meanshift": 1e3 * (t2 - t1),
                                "label_transfer": 1e3 * (t3 - t2)}}
+
+    def _transfer_at(self, pix: np.ndarray, labels_low: np.ndarray, ok: np.ndarray, xyz_world, xyz_low: np.ndarray,
+                     valid, s: int) -> np.ndarray:
+        """:meth:`segment_image`'s label transfer at the given pixels (N, 2) only: (N,) instance ids."""
+        h, w = ok.shape
+        out = np.zeros(len(pix), dtype=np.int32)
+        if len(pix) == 0 or not labels_low.any():
+            return out
+        lab_ok = np.where(ok, labels_low, -1)
+        near_obj = binary_dilation(labels_low > 0, iterations=1)
+        uniform = (maximum_filter(lab_ok, size=3) == minimum_filter(lab_ok, size=3)) & (labels_low > 0)
+        r, c = pix[:, 0], pix[:, 1]
+        p = np.asarray(xyz_world, dtype=np.float32)[r, c]
+        good = np.isfinite(p).all(axis=1) & (np.abs(np.nan_to_num(p)).sum(axis=1) > 0)
+        if valid is not None:
+            good &= np.asarray(valid, dtype=bool)[r, c]
+        br, bc = np.minimum(r // s, h - 1), np.minimum(c // s, w - 1)
+        inner = good & uniform[br, bc]
+        out[inner] = labels_low[br[inner], bc[inner]]
+        edge = np.flatnonzero(good & near_obj[br, bc] & ~uniform[br, bc])
+        if len(edge):
+            d, i = cKDTree(xyz_low[ok]).query(p[edge], k=1)
+            out[edge] = np.where(d <= self.match_dist_m, labels_low[ok][i], 0)
+        return out
 
     def instances_of_cloud(self, cloud: np.ndarray, seg: dict, cloud_pixel: np.ndarray | None) -> tuple[dict, ...]:
         """Instances as (id, centroid [m], cloud point indices): by ``cloud_pixel`` in the instance map
@@ -291,8 +322,8 @@ class LearnedScorer(Scorer):
     # -- the Scorer interface --------------------------------------------------------------------
     def segment(self, obs) -> Segmentation:
         """Instances of an observation from the U-Net (method ``learned``): per-point labels (instance
-        ids 0, 1, ... by decreasing size; :data:`~perception.segmentation.TABLE` elsewhere), the fitted
-        table plane, and per-pixel labels. An observation without an organized XYZ image (a bare cloud)
+        ids 0, 1, ... by decreasing size; :data:`~perception.segmentation.TABLE` elsewhere) and the fitted
+        table plane (labels at the cloud's pixels only: no per-pixel map). An observation without an organized XYZ image (a bare cloud)
         or a scorer without the segmentation model falls back to the analytic segmentation."""
         obs = as_observation(obs)
         if self.models.segmentation is None or obs.xyz_image is None:
@@ -301,25 +332,20 @@ class LearnedScorer(Scorer):
         pts = np.asarray(obs.points, dtype=float)
         xyz = np.asarray(obs.xyz_image)
         valid = np.isfinite(xyz).all(axis=-1)
-        seg = self.segment_image(xyz, valid)
         cloud_pixel = obs.cloud_pixel
-        if cloud_pixel is not None:
-            cp = np.asarray(cloud_pixel, dtype=np.int64)
-            lab = seg["instance_map"][cp[:, 0], cp[:, 1]]
-        else:
-            lab = self._match_low(pts, seg)
+        seg = self.segment_image(xyz, valid, pixels=cloud_pixel)
+        lab = seg["pixel_instance"].astype(np.int64) if cloud_pixel is not None else self._match_low(pts, seg)
         # ids 0.. by decreasing size (ties: first point), TABLE where no instance
         ids, first, counts = np.unique(lab[lab > 0], return_index=True, return_counts=True)
         order = np.lexsort((first, -counts))
         remap = np.zeros(int(lab.max()) + 1 if len(lab) else 1, dtype=np.int64) + TABLE
         remap[ids[order]] = np.arange(len(ids))
         labels = remap[lab]
-        pix = remap[seg["instance_map"]]
         scfg = self.cfg.proposals.segmentation
         _, n, c = table_mask(pts, scfg.table_distance, scfg.table_fit_window)
         instances = tuple(Instance(int(i), pts[labels == i].mean(axis=0), np.flatnonzero(labels == i)) for i in range(len(ids)))
         self.last_segment_timings_ms = {**seg["timings_ms"], "total": _ms(t0)}
-        return Segmentation(instances, labels, n, float(c), "learned", pixel_labels=pix)
+        return Segmentation(instances, labels, n, float(c), "learned")
 
     def _match_low(self, pts: np.ndarray, seg: dict) -> np.ndarray:
         """Per point, the instance (1..K, 0 none) of the nearest labelled low-resolution pixel within ``match_dist_m``."""
