@@ -1157,10 +1157,12 @@ class PushProposalConfig:
     band_directions: bool  # also try pushing straight toward the picking arm's side (world +-y)
     tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down; tilted leans away from the shoulder)
     path_clearance: float  # [m] the swept tool and object must stay this far from other instances
+    plough_factor: float  # [-] score factor of a push that shoves neighbours along (0: never proposed)
     table_margin: float  # [m] the pushed object must stay this far inside the table edges
     top_k_reach: int  # [-] proposals per instance and tool checked for reach
 
     def __post_init__(self):
+        _check(0.0 <= self.plough_factor <= 1.0, "plough_factor", f"must be in [0, 1], got {self.plough_factor}")
         _check(self.center is None or len(self.center) == 2, "center", "needs [x, y] or null")
         _check(0.0 <= self.protect_distance <= 0.1, "protect_distance", f"must be in [0, 0.1] m, got {self.protect_distance}")
         _check(0.0 <= self.height <= 0.1, "height", f"must be in [0, 0.1] m, got {self.height}")
@@ -1230,11 +1232,13 @@ class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
     approach_distance: float  # [m] pre-pose back along the tool z before the straight approach
+    ik_time_budget_ms: float  # [ms] IK budget of the mission's plans (at least planning.ik's)
     lift_height: float  # [m] straight lift after the tool engaged
     carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
     gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
+    height_preference: float  # ranking factor 1 + this x (object top height / 0.1 m)
     centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
     max_failed_attempts_per_object: int  # failed attempts after which an object is given up
     max_candidates: int  # prehensile proposals tried with IK + a plan per selection
@@ -1242,6 +1246,7 @@ class MissionConfig:
     max_push_candidates: int  # push proposals tried with a plan per selection
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
     held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
+    push_start_solutions: int  # IK solutions of a push's start tried until the stroke can be followed
     push_approach: float  # [m] the tool comes down onto the push start from this high
     push_retreat: float  # [m] lift after a push stroke
     retreat_height: float  # [m] lift after a failed attempt
@@ -1261,8 +1266,10 @@ class MissionConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
         _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
+        _check(0.1 <= self.ik_time_budget_ms <= 10000.0, "ik_time_budget_ms", f"must be in [0.1, 10000] ms, got {self.ik_time_budget_ms}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
+        _check(0.0 <= self.height_preference <= 10.0, "height_preference", f"must be in [0, 10], got {self.height_preference}")
         _check(0.001 <= self.centre_sigma <= 1.0, "centre_sigma", f"must be in [0.001, 1] m, got {self.centre_sigma}")
         _check(1 <= self.max_failed_attempts_per_object <= 100, "max_failed_attempts_per_object",
                f"must be in [1, 100], got {self.max_failed_attempts_per_object}")
@@ -1270,6 +1277,7 @@ class MissionConfig:
         _check(1 <= self.max_candidates <= 100, "max_candidates", f"must be in [1, 100], got {self.max_candidates}")
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")
+        _check(1 <= self.push_start_solutions <= 20, "push_start_solutions", f"must be in [1, 20], got {self.push_start_solutions}")
         _check(0.01 <= self.held_radius <= 0.3, "held_radius", f"must be in [0.01, 0.3] m, got {self.held_radius}")
         _check(0.005 <= self.track_radius <= 0.2, "track_radius", f"must be in [0.005, 0.2] m, got {self.track_radius}")
         _check(0.01 <= self.settle_interval_s <= 2.0, "settle_interval_s", f"must be in [0.01, 2] s, got {self.settle_interval_s}")

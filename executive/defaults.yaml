@@ -211,7 +211,7 @@ proposals:
   push:
     center: null                   # [m] null: the table centre
     protect_distance: 0.02         # [m]
-    height: 0.012                  # [m] lowest tool point above the table
+    height: 0.004                  # [m] lowest tool point above the table (below the top of a lying pen)
     stroke_step: 0.02              # [m]
     max_stroke: 0.30               # [m]
     overshoot: 0.03                # [m]
@@ -219,6 +219,7 @@ proposals:
     band_directions: true
     tilts_deg: [0.0, 30.0]
     path_clearance: 0.005          # [m]
+    plough_factor: 0.3             # score factor of a push that shoves neighbours along (0: such pushes are never proposed)
     table_margin: 0.02             # [m]
     top_k_reach: 3
   labels:                          # dense training labels from the meshes (perception/labels.py)
@@ -234,11 +235,13 @@ proposals:
 # --- mission ---
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
+  ik_time_budget_ms: 25.0          # [ms] IK budget of the mission's plans (planning.ik.time_budget_ms if larger)
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes
-  gripper_preopen_margin: 0.012    # [m] fingers open this much wider than the proposal while approaching
+  gripper_preopen_margin: 0.0      # [m] fingers open this much wider than the proposal (its width already has the collision-tested margins)
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
+  height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
   max_failed_attempts_per_object: 2
   max_unmapped_candidates: 3       # then this many the reachability map calls out of reach (exact IK decides)
@@ -246,6 +249,7 @@ mission:
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
   held_radius: 0.06               # [m] the held object's collision box: its points this close to the tool
+  push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
   retreat_height: 0.08             # [m]

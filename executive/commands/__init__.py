@@ -15,4 +15,5 @@ MODULES = [
     "dataset",
     "train",
     "evaluate",
+    "bench",
 ]
