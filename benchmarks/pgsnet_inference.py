@@ -1,23 +1,24 @@
 """CPU inference time of both PGS models on one scene (issue 8's target: at most 0.5 s on the 2-core CPU).
 
-One synthetic scene (perception.pgsnet.synthetic: boxes and cylinders on the shipped 0.36 x 1.20 m
-table, the overhead camera's 1032 x 772 XYZ image, a 16,384-point cloud) goes through
-``LearnedScorer.predict``: geometry plan (fpsample FPS + cKDTree ball queries), the PointNet++ grasp +
-suction network, decoding + pose NMS, the U-Net on the XYZ image subsampled by the configured stride
-(4: 258 x 193, padded to 272 x 208), mean shift, and the label transfer back to 1032 x 772 and to
-the cloud.
+What is timed is what ``pgs clear --scorer learned`` runs per perception: ``LearnedScorer.score``
+without pushes (no reach test) on one 16,384-point observation: the U-Net on the XYZ image
+subsampled by the configured stride (4: 258 x 193, padded to 272 x 208), mean shift, the labels at the
+cloud's pixels and the table plane (``segment``), then the geometry plan (fpsample FPS + cKDTree ball
+queries), the PointNet++ grasp + suction network, decoding + pose NMS and the instance of each
+proposal. Also timed: ``LearnedScorer.predict`` (the same networks, plus the full-resolution instance
+map).
 
-Weights: ``--model DIR`` (trained files) or, by default, freshly initialized ones with the
-default architecture; ``--segmentation-model DIR`` swaps in a trained U-Net (the committed figures
-use the one ``benchmarks/pgsnet_synthetic_segmentation.py --keep DIR`` trains: a random U-Net labels
-pixels at random, which makes mean shift and the label transfer far slower than a trained one). Random weights propose nothing above the 0.5 positivity threshold, so the
-timed run uses threshold 0 for grasps and suctions: every point is a candidate, the best 4,096 by
-score are decoded and NMS-thinned (the most decoding work the scorer ever does).
+Scene: ``--scene FILE.npz``, a sample of a data set built by ``pgs dataset`` (its ``.truth`` beside
+it gives the camera), or by default a synthetic one (perception.pgsnet.synthetic: boxes and cylinders
+on the shipped table). Weights: ``--model DIR`` (default: the shipped weights,
+perception/pgsnet/weights), or ``--random`` (freshly initialized, default architecture; nothing
+passes the positivity threshold, so that run uses threshold 0: every point is a candidate, the most
+decoding work the scorer ever does).
 
-Run: ``PYTHONPATH=. python benchmarks/pgsnet_inference.py [--repeats 20] [--threads 1 2]``; writes
-benchmarks/results/pgsnet_inference.json with one entry per torch thread count. The machine is shared
-with other developers: each run records the load average before and after, and its median is the
-figure to quote.
+Run: ``PYTHONPATH=. python benchmarks/pgsnet_inference.py [--scene runs/data/test/scene_00002.npz]
+[--repeats 20] [--threads 1 2]``; writes benchmarks/results/pgsnet_inference.json with one entry per
+torch thread count. The machine is shared with other developers: each run records the load average
+before and after, and its median is the figure to quote.
 """
 
 from __future__ import annotations
@@ -35,9 +36,10 @@ import numpy as np
 import torch
 
 from executive.config import load_config
+from perception.observation import Observation
 from perception.pgsnet import synthetic
 from perception.pgsnet.prehensile import count_parameters
-from perception.pgsnet.scorer import LearnedScorer, LoadedModels, load_models
+from perception.pgsnet.scorer import SHIPPED_WEIGHTS, LearnedScorer, LoadedModels, load_models
 from perception.pgsnet.train import build_model
 
 RESULTS = Path(__file__).parent / "results" / "pgsnet_inference.json"
@@ -49,11 +51,49 @@ def state_dict_mb(model: torch.nn.Module) -> float:
     return buf.tell() / 1e6
 
 
+def load_scene(path: Path | None, objects: int, seed: int, num_points: int) -> tuple[Observation, dict, str]:
+    """(observation, predict's capture dict, description) of a data-set sample or a synthetic scene."""
+    if path is not None:
+        from perception.pgsnet.builder import read_truth, truth_path
+        from perception.pgsnet.dataset import read_sample
+        from perception.pgsnet.evaluate import observation_from_sample
+
+        arrays = read_sample(path)
+        obs = observation_from_sample(arrays, read_truth(truth_path(path)))
+        desc = f"data-set sample {path}"
+    else:
+        rng = np.random.default_rng(seed)
+        sc = synthetic.render(synthetic.random_objects(objects, rng), rng, num_points=num_points)
+        xyz = np.where(sc.valid[..., None], sc.xyz_world, np.nan)
+        obs = Observation(points=np.asarray(sc.cloud, dtype=np.float64), viewpoint=np.asarray(synthetic.SynthCamera().position, dtype=float),
+                          xyz_image=xyz, cloud_pixel=np.asarray(sc.cloud_pixel, dtype=np.int64))
+        desc = f"synthetic scene ({objects} objects, seed {seed})"
+    capture = {"cloud": obs.points.astype(np.float32), "xyz_world": obs.xyz_image,
+               "valid": np.isfinite(obs.xyz_image).all(axis=-1), "cloud_pixel": obs.cloud_pixel}
+    return obs, capture, desc
+
+
+def _time(fn, repeats: int) -> tuple[np.ndarray, list]:
+    for _ in range(3):  # warm-up (allocator, oneDNN primitives)
+        fn()
+    totals, parts = [], []
+    for _ in range(repeats):
+        t = time.perf_counter()
+        parts.append(fn())
+        totals.append(time.perf_counter() - t)
+    return np.array(totals), parts
+
+
+def _stats(totals: np.ndarray) -> dict:
+    return {"median_total_s": round(float(np.median(totals)), 4), "p90_total_s": round(float(np.percentile(totals, 90)), 4),
+            "min_total_s": round(float(np.min(totals)), 4)}
+
+
 def main(argv=None) -> dict:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", type=Path, default=None, help="directory with prehensile.pt and segmentation.pt")
-    ap.add_argument("--segmentation-model", type=Path, default=None,
-                    help="directory with a segmentation.pt to use instead (e.g. from pgsnet_synthetic_segmentation.py --keep)")
+    ap.add_argument("--model", type=Path, default=None, help="directory with prehensile.pt and segmentation.pt (default: the shipped weights)")
+    ap.add_argument("--random", action="store_true", help="freshly initialized weights of the default architecture (threshold 0)")
+    ap.add_argument("--scene", type=Path, default=None, help="a data-set sample .npz (default: a synthetic scene)")
     ap.add_argument("--repeats", type=int, default=20)
     ap.add_argument("--threads", type=int, nargs="+", default=[1, 2], help="torch thread counts to time, in turn")
     ap.add_argument("--objects", type=int, default=14)
@@ -62,76 +102,69 @@ def main(argv=None) -> dict:
     args = ap.parse_args(argv)
 
     torch.manual_seed(args.seed)
-    ncfg = load_config().network
-    if args.model is not None:
-        models = load_models(args.model)
-        weights = str(args.model)
-    else:
+    cfg = load_config()
+    if args.random:
+        ncfg = cfg.network
         models = LoadedModels(build_model("prehensile", ncfg).eval(), build_model("segmentation", ncfg).eval(), ncfg, ncfg)
         weights = "random initialization (default architecture)"
-    if args.segmentation_model is not None:
-        seg = load_models(args.segmentation_model, require=("segmentation",))
-        models.segmentation, models.segmentation_cfg = seg.segmentation, seg.segmentation_cfg
-        weights += f"; segmentation: {args.segmentation_model} ({seg.info['segmentation'].get('iterations')} iterations on synthetic scenes)"
-    inference = dataclasses.replace(models.prehensile_cfg.inference, grasp_threshold=0.0, suction_threshold=0.0,
-                                    num_threads=0)  # set per run below
-    scorer = LearnedScorer(models, inference)
+        inference = dataclasses.replace(cfg.network.inference, grasp_threshold=0.0, suction_threshold=0.0, num_threads=0)
+    else:
+        model_dir = args.model or SHIPPED_WEIGHTS
+        models = load_models(model_dir)
+        weights = str(model_dir if args.model else "shipped weights (perception/pgsnet/weights)")
+        inference = dataclasses.replace(cfg.network.inference, num_threads=0)  # set per run below
+    scorer = LearnedScorer(models, inference, cfg=cfg)
+    obs, capture, scene_desc = load_scene(args.scene, args.objects, args.seed, models.prehensile_cfg.prehensile.num_points)
 
-    rng = np.random.default_rng(args.seed)
-    t = time.perf_counter()
-    scene = synthetic.render(synthetic.random_objects(args.objects, rng), rng, num_points=models.prehensile_cfg.prehensile.num_points)
-    render_s = time.perf_counter() - t
-    capture = {"cloud": scene.cloud, "xyz_world": scene.xyz_world, "valid": scene.valid, "cloud_pixel": scene.cloud_pixel}
+    def run_score():
+        p = scorer.score(obs)
+        return {**scorer.last_segment_timings_ms, **{k: v for k, v in p.timings_ms.items() if k != "total"},
+                "_counts": (len(p.grasps), len(p.suctions), len(p.segmentation.instances))}
+
+    def run_predict():
+        return scorer.predict(capture).timings_ms
 
     runs = {}
+    counts = None
     for threads in args.threads:
         torch.set_num_threads(threads)
         load_before = os.getloadavg()
-        for _ in range(3):  # warm-up (allocator, oneDNN primitives)
-            scorer.predict(capture)
-        totals, parts = [], []
-        for _ in range(args.repeats):
-            t = time.perf_counter()
-            props = scorer.predict(capture)
-            totals.append(time.perf_counter() - t)
-            parts.append(props.timings_ms)
+        s_tot, s_parts = _time(run_score, args.repeats)
+        p_tot, p_parts = _time(run_predict, max(3, args.repeats // 2))
         load_after = os.getloadavg()
-        totals_ms = np.array(totals) * 1e3
-        part_ms = {k: round(float(np.median([p[k] for p in parts])), 2) for k in parts[0]}
+        counts = s_parts[-1].pop("_counts")
+        for p in s_parts:
+            p.pop("_counts", None)
         runs[str(threads)] = {
-            "median_total_s": round(float(np.median(totals_ms) / 1e3), 4),
-            "p90_total_s": round(float(np.percentile(totals_ms, 90) / 1e3), 4),
-            "min_total_s": round(float(np.min(totals_ms) / 1e3), 4),
-            "median_parts_ms": part_ms,
+            "score": {**_stats(s_tot), "median_parts_ms": {k: round(float(np.median([p[k] for p in s_parts])), 2) for k in s_parts[0]}},
+            "predict": {**_stats(p_tot), "median_parts_ms": {k: round(float(np.median([p[k] for p in p_parts])), 2) for k in p_parts[0]}},
             "loadavg_before": [round(v, 2) for v in load_before], "loadavg_after": [round(v, 2) for v in load_after],
         }
     seg_cfg = models.segmentation_cfg.segmentation
-    h, w = scene.xyz_world.shape[:2]
+    h, w = obs.xyz_image.shape[:2]
     result = {
         "target_s": 0.5,
-        "default_threads": ncfg.inference.num_threads,
+        "default_threads": cfg.network.inference.num_threads,
         "runs_by_torch_threads": runs,
         "repeats": args.repeats,
-        "cloud_points": int(len(scene.cloud)),
+        "scene": scene_desc,
+        "cloud_points": int(len(obs.points)),
         "image": [w, h],
         "unet_input": [(w + seg_cfg.input_stride - 1) // seg_cfg.input_stride, (h + seg_cfg.input_stride - 1) // seg_cfg.input_stride],
-        "unet_input_stride": seg_cfg.input_stride,
-        "proposals": {"grasps": int(len(props.grasp_poses)), "suctions": int(len(props.suction_poses)),
-                      "instances": int(len(props.instances))},
+        "sa_npoints": list(models.prehensile_cfg.prehensile.sa_npoints),
+        "proposals_of_score": {"grasps": int(counts[0]), "suctions": int(counts[1]), "instances": int(counts[2])},
         "weights": weights,
-        "thresholds": "0 (worst-case decoding; see the docstring)",
+        "thresholds": {"grasp": inference.grasp_threshold, "suction": inference.suction_threshold},
         "parameters": {"prehensile": count_parameters(models.prehensile), "segmentation": count_parameters(models.segmentation)},
         "weights_mb": {"prehensile": round(state_dict_mb(models.prehensile), 2),
                        "segmentation": round(state_dict_mb(models.segmentation), 2)},
-        "scene": {"objects": args.objects, "seed": args.seed, "render_s": round(render_s, 2)},
         "machine": {"cpus": os.cpu_count(), "platform": platform.platform(), "torch": torch.__version__,
                     "note": ("2 cores shared with other developers' jobs (see each run's load average); with the "
-                             "cores oversubscribed, 2 torch threads spin against each other and run several "
-                             "times slower than 1")},
+                             "cores oversubscribed, 2 torch threads spin against each other and can run slower than 1")},
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
-    print(json.dumps({k: result[k] for k in ("runs_by_torch_threads", "proposals")}, indent=2))
+    print(json.dumps({k: result[k] for k in ("runs_by_torch_threads", "proposals_of_score", "scene")}, indent=2))
     return result
 
 

@@ -49,6 +49,8 @@ SPLITS = ("train", "test")
 TRUTH_SUFFIX = ".truth"
 #: The config sections whose values shape the data (hashed into the manifest).
 DATA_SECTIONS = ("robot", "world", "sensor", "scene", "proposals")
+#: Sub-sections of those that shape no label (the data set has no push labels): left out of the hash.
+UNHASHED = {"proposals": ("push",)}
 
 
 class DatasetError(ValueError):
@@ -74,8 +76,11 @@ def scene_name(index: int) -> str:
 
 def config_hash(cfg: PgsConfig) -> str:
     """sha256 (first 16 hex digits) of the settings that shape the data: the robot, world, sensor,
-    scene and proposals (labels) sections and ``network.dataset``."""
+    scene and proposals (labels; not the push rules) sections and ``network.dataset``."""
     data = {k: to_dict(getattr(cfg, k)) for k in DATA_SECTIONS}
+    for k, subs in UNHASHED.items():
+        for sub in subs:
+            data[k].pop(sub, None)
     data["network.dataset"] = to_dict(cfg.network.dataset)
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]
 

@@ -166,7 +166,8 @@ def evaluate(cfg: PgsConfig, data_dir: str | Path, model_dir: str | Path | None 
         "data": {"dir": str(data_dir), "split": split, "scenes": len(files), "seed": manifest.get("seed"),
                  "generator_version": manifest.get("generator_version"), "config_hash": manifest.get("config_hash"),
                  "objects": manifest.get("dataset", {}).get("objects")},
-        "model": {"dir": str(model_dir), "shipped": model_dir.resolve() == SHIPPED_WEIGHTS.resolve(),
+        "model": {"dir": "perception/pgsnet/weights" if model_dir.resolve() == SHIPPED_WEIGHTS.resolve() else str(model_dir),
+                  "shipped": model_dir.resolve() == SHIPPED_WEIGHTS.resolve(),
                   "info": {k: {kk: v for kk, v in i.items() if kk != "val"} for k, i in learned.models.info.items()}},
         "grasp": {m: summarize_grasp_tables(g_tabs[m]) for m in GRASP_METHODS},
         "suction": {m: {**summarize_suction_tables(s_tabs[m]), "AP_seal_only": summarize_suction_tables(s_seal[m])["AP"]}

@@ -1,0 +1,87 @@
+"""The shipped PGS weights (perception/pgsnet/weights): they load the way ``pgs clear --scorer learned``
+loads them, are small, record how they were trained, and turn one full-size scene (16,384 points,
+the 1032 x 772 XYZ image) into proposals in the executive's format."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from perception.observation import Observation
+from perception.pgsnet import synthetic
+from perception.pgsnet.scorer import PREHENSILE_FILE, SEGMENTATION_FILE, SHIPPED_WEIGHTS, LearnedScorer, ModelLoadError
+from perception.scorer import Proposals
+
+pytestmark = pytest.mark.skipif(not (SHIPPED_WEIGHTS / PREHENSILE_FILE).exists(), reason="no shipped weights in this checkout")
+
+
+@pytest.fixture(scope="module")
+def scorer(cfg):
+    from executive.mission import make_scorer
+
+    threads = torch.get_num_threads()
+    s = make_scorer("learned", cfg)  # what the mission builds for --scorer learned
+    yield s
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def observation():
+    rng = np.random.default_rng(3)
+    sc = synthetic.render(synthetic.random_objects(6, rng), rng, num_points=16384)
+    return Observation(points=np.asarray(sc.cloud, dtype=np.float64),
+                       viewpoint=np.asarray(synthetic.SynthCamera().position, dtype=float),
+                       xyz_image=np.where(sc.valid[..., None], sc.xyz_world, np.nan),
+                       cloud_pixel=np.asarray(sc.cloud_pixel, dtype=np.int64)), sc
+
+
+def test_shipped_files_are_small_and_record_their_training():
+    for name in (PREHENSILE_FILE, SEGMENTATION_FILE):
+        assert (SHIPPED_WEIGHTS / name).stat().st_size < 10e6
+    card = (SHIPPED_WEIGHTS / "MODEL_CARD.md").read_text()
+    assert "synthetic" in card and "pgs train prehensile" in card and "pgs train segmentation" in card
+    metrics = json.loads((SHIPPED_WEIGHTS / "metrics.json").read_text())
+    assert {"grasp", "suction", "segmentation", "note"} <= set(metrics) and "synthetic" in metrics["note"]
+    assert metrics["model"]["shipped"] and metrics["data"]["split"] == "test"
+
+
+def test_shipped_weights_load_as_the_missions_learned_scorer(scorer, cfg):
+    assert isinstance(scorer, LearnedScorer) and scorer.name == "learned"
+    m = scorer.models
+    assert m.prehensile is not None and m.segmentation is not None
+    assert not m.prehensile.training and not m.segmentation.training
+    for kind in ("prehensile", "segmentation"):
+        assert m.info[kind]["iterations"] > 0  # trained, not a fresh initialization
+    assert tuple(m.prehensile_cfg.prehensile.sa_npoints) == (2048, 512, 128, 32)  # train_config.yaml's
+
+
+def test_shipped_weights_propose_in_the_executives_format(scorer, observation):
+    obs, sc = observation
+    props = scorer.score(obs)
+    assert isinstance(props, Proposals) and props.segmentation.method == "learned"
+    assert len(props.instances) >= 1
+    assert len(props.grasps) + len(props.suctions) > 0
+    for sc_arr in (props.grasps.score, props.suctions.score):
+        assert np.all((sc_arr >= 0) & (sc_arr <= 1)) and np.all(np.diff(sc_arr) <= 1e-12)
+    g = props.grasps
+    if len(g):
+        R = g.T_world_tcp[:, :3, :3]
+        np.testing.assert_allclose(R @ R.transpose(0, 2, 1), np.broadcast_to(np.eye(3), R.shape), atol=1e-5)
+        assert np.all((g.width >= 0) & (g.width <= scorer.rules.gripper.max_opening + 1e-9))
+        ids = {i.id for i in props.instances}
+        assert set(g.instance.tolist()) <= ids
+    labels = props.segmentation.labels
+    assert labels.shape == (len(obs.points),)
+    js = json.loads(json.dumps(props.to_json()))  # plain JSON, as proposals.json
+    assert {"grasps", "suctions", "instances", "pushes"} <= set(js) and js["segmentation"] == "learned"
+    back = Proposals.from_json(js)
+    assert len(back.grasps) == len(g) and len(back.suctions) == len(props.suctions)
+    if len(g):
+        np.testing.assert_allclose(back.grasps.T_world_tcp[0], g.T_world_tcp[0], atol=1e-5)
+
+
+def test_a_directory_without_models_is_one_line(cfg, tmp_path):
+    with pytest.raises(ModelLoadError) as e:
+        LearnedScorer.load(cfg, tmp_path)
+    assert "\n" not in str(e.value) and PREHENSILE_FILE in str(e.value)
