@@ -332,7 +332,8 @@ def build_dataset(cfg: PgsConfig, out_dir: str | Path, scenes: int, seed: int = 
     def finish(complete: bool) -> dict:
         ordered = [entries[i] for i in sorted(entries)]
         counts = {sp: sum(1 for e in ordered if e["split"] == sp) for sp in SPLITS}
-        manifest.update(scenes_requested=int(max(scenes, (old or {}).get("scenes_requested", 0))), complete=complete,
+        requested = int(max(scenes, (old or {}).get("scenes_requested", 0)))  # a smaller N does not shrink the set
+        manifest.update(scenes_requested=requested, complete=complete and all(i in entries for i in range(requested)),
                         counts=counts, scenes=ordered)
         out_dir.mkdir(parents=True, exist_ok=True)
         _write_manifest(out_dir, manifest)
