@@ -1,8 +1,10 @@
 """The Pick sequence: Approach, Engage, Lift, Verify, Place; and RecoverAttempt when any of it fails.
 
 An attempt (the paper's prehensile attempt) begins when the approach starts; it is logged once, as an
-``attempt`` event, by Verify (success from the tool sensors) or by RecoverAttempt (a failure earlier in
-the sequence). The object the simulator says the tool holds is logged for scoring only.
+``attempt`` event: a success by Place when the tool sensors still hold the object over the bin (a pick
+that drops the object on the way is no success), a failure by Verify (nothing held after the lift) or
+by RecoverAttempt (a failure anywhere else in the sequence, a drop in transit included). The object the
+simulator says the tool holds is logged for scoring only.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
+from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.transforms import make_T, rpy_to_matrix
@@ -122,10 +124,11 @@ class Verify(MissionLeaf):
 
         m, a = self.mission, self.mission.action
         outcome = read_pick(m.backend.tool(a.arm))
-        log_attempt(m, a, outcome.held, sensor=outcome.reason, engaged=a.engaged, tcp_error_m=round(a.engaged_error_m, 4))
-        if outcome.held:
+        a.lifted = outcome.reason
+        if outcome.held:  # the attempt succeeds once the object is over the bin (Place)
             self.feedback_message = outcome.reason
             return Status.SUCCESS
+        log_attempt(m, a, False, sensor=outcome.reason, engaged=a.engaged, tcp_error_m=round(a.engaged_error_m, 4))
         a.failure = ("verify", f"{outcome.failure}: {outcome.reason}")
         return self.fail("verify", f"{outcome.failure}: {outcome.reason}")
 
@@ -142,18 +145,93 @@ class Place(ScriptLeaf):
         q = m.q_full()
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
+        speed = getattr(m.cfg.mission.carry_speed, a.kind)
+        release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
+
+        def script(moves) -> Script:
+            return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
+                          + [Check(self._still_holding, label="over the bin"),
+                             ToolCommand(a.arm, release, label="release", timeout_s=2.0),
+                             Wait(m.cfg.mission.release_wait_s, label="drop")])
+
+        # First straight tool lines, the tool's orientation kept (the object is carried as it was lifted,
+        # the arm stays on its branch): up to the release height, then across to above the bin.
+        T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+        up = max(0.0, d.release_height - T_now[2, 3])
+        lines, q_line = [], q
+        for stroke, purpose in ((np.array([0.0, 0.0, up]), "place-up"), (np.array([x - T_now[0, 3], y - T_now[1, 3], 0.0]), "place")):
+            if np.linalg.norm(stroke) < 0.005:
+                continue
+            res = m.plan(PlanRequest(a.arm, q_line, stroke=stroke, cloud=cloud, exclude=a.exclude, attached=a.attached,
+                                     speed=speed, seed=m.seed), purpose)
+            if not res.success:
+                lines = None
+                break
+            lines.append(res.trajectory)
+            q_line = q_line.copy()
+            q_line[m.robot.q_indices(a.arm)] = res.trajectory.q[-1]
+        if lines:
+            return script(lines)
+        # Then a free path to the drop-off configuration on the home branch, then to tool poses over
+        # the bin at a few yaws; each with the held object as an obstacle, then without it.
         last = None
-        tries = [(yaw, attached) for attached in (a.attached, None) for yaw in (yaw_now, 0.0, np.pi / 2)]
-        for yaw, attached in tries:
-            T = make_T(rpy_to_matrix([np.pi, 0.0, yaw]), [x, y, d.release_height])
-            last = m.plan(PlanRequest(a.arm, q, target=T, cloud=cloud, exclude=a.exclude, attached=attached,
-                                      speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed), "place")
+        q_drop = m.drop_configuration(a.arm)
+        goals = ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        for (kind, goal), attached in [(goal, attached) for attached in (a.attached, None) for goal in goals]:
+            where = ({"q_goal": goal} if kind == "q"
+                     else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])})
+            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached, speed=speed, seed=m.seed,
+                                      **where), "place")
             if last.success:
-                release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
-                return Script([Move([last.trajectory], label="to bin"),
-                               ToolCommand(a.arm, release, label="release", timeout_s=2.0),
-                               Wait(m.cfg.mission.release_wait_s, label="drop")])
+                return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def initialise(self) -> None:
+        super().initialise()
+        self._held_over_bin = False  # the last look during the carry saw the object held above the bin
+
+    def _over_bin(self) -> bool:
+        """Whether the tool is above the arm's bin (within its walls, seen from above)."""
+        m, a = self.mission, self.mission.action
+        d = m.cfg.world.dropoff
+        centre = np.asarray(getattr(d, a.arm), float)
+        xy = m.backend.T_world_tcp(a.arm)[:2, 3]
+        return bool(np.all(np.abs(xy - centre) <= 0.5 * np.asarray(d.bin_size[:2], float)))
+
+    def _watch_carry(self) -> str:
+        """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
+        attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        if a.logged:
+            return ""
+        outcome = read_pick(m.backend.tool(a.arm))
+        if outcome.held:
+            self._held_over_bin = self._over_bin()
+            return ""
+        if self._over_bin():
+            log_attempt(m, a, True, sensor=f"released over the bin early ({outcome.reason})", engaged=a.engaged,
+                        lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4))
+            return ""
+        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
+        return a.failure[1]
+
+    def _still_holding(self) -> str:
+        """The tool sensors over the bin, before the release: the attempt's outcome."""
+        from robot.backends.outcome import read_pick
+
+        m, a = self.mission, self.mission.action
+        if a.logged:
+            return ""
+        outcome = read_pick(m.backend.tool(a.arm))
+        # Lost since the last look, which saw it held over the bin: it fell into the bin.
+        if outcome.held or self._held_over_bin:
+            log_attempt(m, a, True, sensor=outcome.reason, engaged=a.engaged, lifted=a.lifted,
+                        tcp_error_m=round(a.engaged_error_m, 4))
+            return ""
+        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
+        return a.failure[1]
 
     def done(self, script) -> Status:
         m, a = self.mission, self.mission.action
@@ -163,6 +241,12 @@ class Place(ScriptLeaf):
     def plan_failed(self, script, stage, reason) -> Status:
         self.mission.action.failure = (stage, reason)
         return self.fail(stage, reason)
+
+    def failed(self, script, reason) -> Status:
+        a = self.mission.action
+        if a.failure is None or a.failure[0] != "carry":
+            a.failure = ("place", reason)
+        return self.fail(a.failure[0], a.failure[1])
 
 
 class RecoverAttempt(ScriptLeaf):

@@ -23,6 +23,8 @@ from robot.transforms import T_inv, make_T, rot_z
 
 #: [m] smallest half extent of a held object's collision box
 MIN_HALF_EXTENT = 0.004
+#: [m] around a pose exact IK could not reach, the reachability map is not trusted (for pushes)
+FAILED_REACH_RADIUS = 0.03
 
 
 @dataclass
@@ -45,6 +47,7 @@ class PickAction:
     logged: bool = False
     failure: tuple[str, str] | None = None
     engaged: str = ""  # the tool sensors' reading after engaging
+    lifted: str = ""  # the tool sensors' reading after the lift
     engaged_error_m: float = 0.0  # [m] measured TCP vs the planned pose after the approach
 
 
@@ -111,6 +114,9 @@ class SelectPrehensile(JobLeaf):
         tracked = perc.tracked
         candidates = []  # (rank, reachable, kind, arm, index)
         centroids = top_centres(perc.capture.cloud, perc.segmentation)
+        # A cup holds against the moment of the object's weight about it: measure the suction's lever arm
+        # from the centroid of all the object's points (a tilted object's top strip is one edge of it).
+        mass_centres = {inst.id: np.asarray(inst.centroid, float)[:2] for inst in perc.segmentation.instances}
         tops = top_heights(perc.capture.cloud, perc.segmentation)
         sigma = m.cfg.mission.centre_sigma
         for arm, tool in m.tools.items():
@@ -128,7 +134,8 @@ class SelectPrehensile(JobLeaf):
                 inst = int(p.instance[i])
                 obj = tracked[inst]
                 # Wrench resistance: a tool far from the object's centre lets it tip out of the grip.
-                d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centroids[inst][:2])) if inst in centroids else 0.0
+                centre = (mass_centres if kind == "suction" else centroids).get(inst)
+                d = float(np.linalg.norm(p.T_world_tcp[i][:2, 3] - centre[:2])) if centre is not None else 0.0
                 rank = float(p.score[i]) / max(best, 1e-9) * float(np.exp(-0.5 * (d / sigma) ** 2))
                 # Top of the pile first: what lies on another object comes off before what it pins down.
                 rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1
@@ -270,8 +277,8 @@ class SelectPush(JobLeaf):
             T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
             ok = m.reach.reachable(arm, T)
             for F in failed[arm]:
-                same = (np.linalg.norm(T[:, :3, 3] - F[:3, 3], axis=1) < 0.005) & (np.einsum("nij,ij->n", T[:, :3, :3], F[:3, :3]) > 2.9)
-                ok &= ~same
+                # Exact IK failed here: the map is wrong about this neighbourhood, whatever the tool's turn.
+                ok &= np.linalg.norm(T[:, :3, 3] - F[:3, 3], axis=1) >= FAILED_REACH_RADIUS
             return ok
 
         return reachable

@@ -29,7 +29,7 @@ world:
     left: [0.04, 0.40]             # [m] bin centre, beside the table near the robot
     right: [0.04, -0.40]
     release_height: 0.20
-    bin_size: [0.16, 0.16, 0.05]
+    bin_size: [0.16, 0.16, 0.08]     # [m] walls high enough that a dropped object does not bounce out
 
 sim:
   timestep: 0.002                  # [s]
@@ -48,6 +48,7 @@ planning:
     self_collision_margin: 0.005   # [m] placo self-collision constraint
     min_conditioning: 0.02         # prefer solutions whose smallest Jacobian singular value is above this (not at a wrist singularity)
     min_limit_margin: 0.05         # [rad] prefer solutions at least this far from every joint limit
+    max_starts: 0                  # starts per pose (0: as many as time_budget_ms allows)
   planner:
     name: RRTConnect
     time_budget_s: 1.0             # [s] to find a path
@@ -180,7 +181,7 @@ proposals:
     top_down: true
     max_approach_tilt_deg: 45.0
     friction: 0.5                  # conservative against the simulator's 0.8
-    width_margin: 0.005            # [m] per side
+    width_margin: 0.003            # [m] per side (the fingers open to the contact width + 2x this: objects up to 44 mm fit the 50 mm gripper)
     min_clearance: 0.002           # [m] per side
     table_clearance: 0.003         # [m] fingertips over the table (a 10 mm pen: contacts 1.5 mm inside the pad tips)
     approach_distance: 0.05        # [m]
@@ -208,6 +209,7 @@ proposals:
     nms_distance: 0.01             # [m]
     nms_angle_deg: 30.0
     max_proposals: 300
+    max_lever: 0.025               # [m] suctions farther from the object's centroid are dropped (a 0.4 kg book peels off a 10 mm cup held 15 N beyond ~3 cm, less while it accelerates); 0: keep all
   push:
     center: null                   # [m] null: the table centre
     protect_distance: 0.02         # [m]
@@ -235,11 +237,13 @@ proposals:
 # --- mission ---
 mission:
   approach_distance: 0.06          # [m] straight approach onto the grasp / suction pose
-  ik_time_budget_ms: 25.0          # [ms] IK budget of the mission's plans (planning.ik.time_budget_ms if larger)
+  ik_time_budget_ms: 150.0         # [ms] IK time ceiling of the mission's plans (planning.ik.time_budget_ms if larger); rarely reached:
+  ik_max_starts: 32                # [-] IK starts per pose in the mission's plans: ~25 ms on an idle 2-core machine, and the same result on a busy one
+  max_revivals: 2                  # times a given-up object is taken up again once nothing else is left (the scene changed around it); once for one given up after failed attempts
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes
-  gripper_preopen_margin: 0.0      # [m] fingers open this much wider than the proposal (its width already has the collision-tested margins)
+  gripper_preopen_margin: 0.003    # [m] fingers open this much wider than the proposal (which has the collision-tested margins), up to the 50 mm maximum: slack for perception error
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
