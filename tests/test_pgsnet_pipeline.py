@@ -150,8 +150,8 @@ def test_eval_cli_writes_metrics_for_every_method(tiny, capsys):
     assert code == 0, text
     m = json.loads((out / "metrics.json").read_text())
     assert m["data"]["scenes"] == 1 and m["data"]["split"] == "test" and "synthetic" in m["note"]
-    assert set(m["grasp"]) == {"learned", "antipodal", "labels"}
-    assert set(m["suction"]) == {"learned", "seal", "normal_std", "labels"}
+    assert set(m["grasp"]) == {"learned", "learned_executive", "antipodal", "labels"}
+    assert set(m["suction"]) == {"learned", "learned_executive", "seal", "normal_std", "labels"}
     assert set(m["segmentation"]) == {"learned", "depth_edges", "euclidean"}
     for block in (m["grasp"], m["suction"]):
         for v in block.values():

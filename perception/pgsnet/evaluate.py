@@ -10,6 +10,9 @@ Per test scene (a sample of ``pgs dataset`` and its ``.truth`` file), on the sam
   quality (seal x wrench) from the meshes, then SuctionNet-1Billion's AP (thresholds 0.2..0.8);
 - instance segmentation: the U-Net + mean shift vs ``depth_edges`` and ``euclidean`` on the cloud
   points, UOIS overlap P / R / F against the simulator's masks;
+- the network's proposals as the executive gets them (``LearnedScorer.score``: only those on an
+  instance of its segmentation, widths within the gripper, suctions within the analytic scorer's
+  ``proposals.suction.max_lever`` of their instance's centroid), the row "executive path";
 - for reference, the data set's own labels (the mesh-label positives ranked by their label score)
   through the same checks: what a perfect copy of the training targets would reach.
 
@@ -36,10 +39,10 @@ from .metrics import (grasp_ap_table, overlap_prf, summarize_grasp_tables, summa
 
 NOTE = ("figures on our synthetic data: simulated library scenes with simulated sensor noise (pgs dataset), "
         "not the paper's real scenes; they compare the methods here, they do not reproduce the paper's numbers")
-GRASP_METHODS = ("learned", "antipodal", "labels")
-SUCTION_METHODS = ("learned", "seal", "normal_std", "labels")
+GRASP_METHODS = ("learned", "learned_executive", "antipodal", "labels")
+SUCTION_METHODS = ("learned", "learned_executive", "seal", "normal_std", "labels")
 SEGMENTATION_METHODS = ("learned", "depth_edges", "euclidean")
-LABELS = {"learned": "PGS network (learned)", "antipodal": "antipodal (analytic)", "seal": "seal score (analytic)",
+LABELS = {"learned": "PGS network (learned)", "learned_executive": "PGS net., executive path", "antipodal": "antipodal (analytic)", "seal": "seal score (analytic)",
           "normal_std": "Normal-STD (analytic)", "depth_edges": "depth_edges (analytic)",
           "euclidean": "euclidean clustering", "labels": "mesh labels (reference)"}
 
@@ -130,6 +133,11 @@ def evaluate(cfg: PgsConfig, data_dir: str | Path, model_dir: str | Path | None 
         times["learned_total"].append(t2 - t0)
         preds_g = {"learned": (pre["grasp_poses"], pre["grasp_widths"], pre["grasp_scores"])}
         preds_s = {"learned": (pre["suction_poses"], pre["suction_scores"])}
+        # what the executive gets (LearnedScorer.score): proposals on the instances only, widths within
+        # the gripper, suctions within the analytic scorer's lever rule
+        pe = learned.score(obs, segmentation=seg_l)
+        preds_g["learned_executive"] = (pe.grasps.T_world_tcp, pe.grasps.width, pe.grasps.score)
+        preds_s["learned_executive"] = (pe.suctions.T_world_tcp, pe.suctions.score)
         # analytic
         rng = np.random.default_rng(truth.seed)
         t0 = time.perf_counter()
@@ -202,7 +210,7 @@ def format_table(result: dict) -> str:
 
     rows = []
     g, s, sg = result["grasp"], result["suction"], result["segmentation"]
-    order = ["learned", "antipodal", "seal", "normal_std", "depth_edges", "euclidean", "labels"]
+    order = ["learned", "learned_executive", "antipodal", "seal", "normal_std", "depth_edges", "euclidean", "labels"]
     for m in order:
         ga = g.get(m, {})
         sa = s.get(m, {})

@@ -5,7 +5,8 @@ predicted centre votes by mean shift; every cloud point takes the instance of it
 nearest labelled point the network saw). :meth:`LearnedScorer.score` runs the PointNet++ grasp and
 suction heads on the cloud and returns :class:`perception.scorer.Proposals`: grasps (TCP pose
 T_world_tcp 4 x 4, opening width [m], score = positivity x predicted quality, the instance of the
-proposing point), suctions (TCP pose at the cup-face centre, score, instance, point), the
+proposing point), suctions (TCP pose at the cup-face centre, score, instance, point; only those within
+``proposals.suction.max_lever`` of their instance's centroid, as the analytic scorer), the
 segmentation's instances, and pushes from the same rule-based generator the analytic scorer uses
 (``perception.push_proposals`` through :class:`perception.scorer.AnalyticScorer`), given a reach test.
 
@@ -31,7 +32,7 @@ from scipy.spatial import cKDTree
 from executive.config import NetworkConfig, PgsConfig
 from perception.grasp_proposals import GraspProposals
 from perception.observation import Observation
-from perception.scorer import AnalyticScorer, Proposals, Reachable, Scorer, as_observation
+from perception.scorer import AnalyticScorer, Proposals, Reachable, Scorer, as_observation, within_lever
 from perception.segmentation import TABLE, Instance, Segmentation, table_mask
 from perception.suction_proposals import SuctionProposals
 
@@ -404,6 +405,8 @@ class LearnedScorer(Scorer):
                 inst = self._instances_of(seg.labels, pts, pre["suction_points"], T[:, :3, 3])
                 keep = np.flatnonzero(inst >= 0)
                 suctions = SuctionProposals(T[keep], pre["suction_scores"][keep], inst[keep], pre["suction_points"][keep])
+                # the analytic scorer's lever rule (a far-off cup peels a heavy object off)
+                suctions = within_lever(suctions, seg, self.cfg.proposals.suction.max_lever)
                 point_suction = np.where(seg.labels >= 0, pre["point_suction"], 0.0)
         t = time.perf_counter()
         pushes = tuple(self.rules._pushes(obs, seg, grasps, suctions, reachable)) if reachable is not None else ()
