@@ -12,5 +12,8 @@ MODULES = [
     "propose",
     "plan",
     "mission",
+    "dataset",
+    "train",
+    "evaluate",
     "bench",
 ]
