@@ -364,8 +364,9 @@ def make_scorer(name: str, cfg: PgsConfig, model_dir: str | Path | None = None):
         from perception.scorer import AnalyticScorer
 
         return AnalyticScorer(cfg)
+    from perception.pgsnet.scorer import LearnedScorer, ModelLoadError
+
     try:
-        from perception.pgsnet.scorer import LearnedScorer
-    except ImportError as e:  # the network package is optional until it ships
-        raise MissionError(f"scorer 'learned' is not available ({e})") from None
-    return LearnedScorer.load(cfg, model_dir)
+        return LearnedScorer.load(cfg, model_dir)
+    except ModelLoadError as e:
+        raise MissionError(f"--model: {e}") from None

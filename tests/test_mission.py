@@ -71,6 +71,8 @@ BAD = [
     (["clear", "--video", "run.avi"], "must be an .mp4 file"),
     (["clear", "--backend", "ros"], "robot.backend: 'ros' is not valid (valid: "),
     (["clear", "--scene", "no/such/scene.yaml"], "no/such/scene.yaml"),
+    (["clear", "--objects", "2", "--backend", "kinematic", "--scorer", "learned", "--model", "no/such/model"],
+     "--model: no/such/model: no prehensile.pt"),
 ]
 
 
