@@ -253,9 +253,9 @@ def write_report(results: dict, path: Path) -> None:
     lines = [
         "# Motion-layer benchmark (`benchmarks/planning.py`)",
         "",
-        f"Command: `{results['command']}`. Machine: {results['machine']}. **Caveat:** this 2-core machine was shared with",
-        "three other developers running tests while this ran, so wall times are inflated and noisy",
-        "(the same IK run varied by up to 2x between runs); compare with that in mind.",
+        f"Command: `{results['command']}`. Machine: {results['machine']}. **Caveat:** the budgets are wall time;",
+        "on the shared development machine other jobs inflate the times and make them noisy (the same IK run",
+        "varied by up to 2x between runs on a busy machine): the load column says how busy it was.",
         "",
         f"## IK: {results['config']['poses']} random reachable poses per arm, exact pose, {budget} ms budget, {results['config']['repeats']} runs",
         "",
