@@ -199,7 +199,7 @@ proposals:
     ring_samples: 16
     b: 500.0                       # [1/m]: sigma = 1 mm gives exp(-0.5) = 0.61
     ring_search_radius: 0.004      # [m] ~0.7x the cloud spacing
-    ring_max_depth: 0.008          # [m]
+    ring_max_depth: 0.004          # [m] a rim point farther from the ring plane leaks (the bellows lip reaches 4 mm: robot control.suction.seal_gap_m)
     interior_ring: true
     normal_std_b: 5.0              # [1/rad]
     threshold: 0.3                 # the paper's u
