@@ -140,7 +140,7 @@ class SelectPrehensile(JobLeaf):
                 # Top of the pile first: what lies on another object comes off before what it pins down.
                 rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1
                 # An object that slipped or did not seal with this tool before: prefer the other tool.
-                rank *= m.cfg.mission.failed_tool_factor ** obj.failed_kinds.get(kind, 0)
+                rank *= 0.5 ** obj.failed_kinds.get(kind, 0)
                 candidates.append((rank, bool(reach[i]), kind, arm, int(i)))
         if not candidates:
             return None, [], self._wanted_without_candidates()

@@ -1239,7 +1239,6 @@ class MissionConfig:
     ik_time_budget_ms: float  # [ms] IK budget of the mission's plans (at least planning.ik's): a ceiling, ik_max_starts is what binds
     ik_max_starts: int  # [-] IK starts per pose in the mission's plans (0: planning.ik's): the same decisions on a busy machine
     max_revivals: int  # [-] times a given-up object is taken up again when nothing else is left (budget permitting)
-    failed_tool_factor: float  # [-] a candidate's rank x this per earlier failure of its tool on the object (the other tool first)
     lift_height: float  # [m] straight lift after the tool engaged
     carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
@@ -1273,7 +1272,6 @@ class MissionConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
         _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
-        _check(0.0 < self.failed_tool_factor <= 1.0, "failed_tool_factor", f"must be in (0, 1], got {self.failed_tool_factor}")
         _check(0 <= self.max_revivals <= 100, "max_revivals", f"must be in [0, 100], got {self.max_revivals}")
         _check(0 <= self.ik_max_starts <= 10000, "ik_max_starts", f"must be in [0, 10000] (0: planning.ik.max_starts), got {self.ik_max_starts}")
         _check(0.1 <= self.ik_time_budget_ms <= 10000.0, "ik_time_budget_ms", f"must be in [0.1, 10000] ms, got {self.ik_time_budget_ms}")

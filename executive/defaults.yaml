@@ -240,7 +240,6 @@ mission:
   ik_time_budget_ms: 150.0         # [ms] IK time ceiling of the mission's plans (planning.ik.time_budget_ms if larger); rarely reached:
   ik_max_starts: 32                # [-] IK starts per pose in the mission's plans: ~25 ms on an idle 2-core machine, and the same result on a busy one
   max_revivals: 2                  # times a given-up object is taken up again once nothing else is left (the scene changed around it); once for one given up after failed attempts
-  failed_tool_factor: 0.2         # rank x this per earlier failure of that tool on the object: after a slip or a leak, the other tool first
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   push_speed: 0.5                  # fraction of the joint limits for push strokes

@@ -94,7 +94,8 @@ class ObjectTracker:
             if o.seen == self.step and o.given_up and o.given_up_reason != "push_limit" and o.revived < limit:
                 o.given_up, o.given_up_reason = False, ""
                 o.revived += 1
-                o.failed_attempts = 0  # what failed with which tool (failed_kinds) is kept: it still ranks that tool down
+                o.failed_attempts = 0
+                o.failed_kinds = {}
                 out.append(o)
         return out
 
