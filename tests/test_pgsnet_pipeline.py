@@ -141,10 +141,18 @@ def test_train_cli_trains_resumes_and_rejects_bad_input(tiny, capsys):
         assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 
 
-def test_eval_cli_writes_metrics_for_every_method(tiny, capsys):
-    model = tiny["root"] / "model"
-    if not (model / "segmentation.pt").exists():
-        pytest.skip("needs the models of the training test")
+@pytest.fixture(scope="module")
+def tiny_models(tiny):
+    """Both models trained 2 steps on the tiny data set (a directory of their own: no test order)."""
+
+    model = tiny["root"] / "eval_model"
+    for kind in ("prehensile", "segmentation"):
+        assert main(["train", kind, "--data", str(tiny["data"]), "--out", str(model), "--config", str(tiny["cfg"]), "--quiet"]) == 0
+    return model
+
+
+def test_eval_cli_writes_metrics_for_every_method(tiny, tiny_models, capsys):
+    model = tiny_models
     out = tiny["root"] / "eval"
     code, text, _ = run(capsys, "eval", "--data", tiny["data"], "--model", model, "--out", out, "--config", tiny["cfg"], "--quiet")
     assert code == 0, text
