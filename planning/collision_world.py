@@ -378,6 +378,15 @@ class ArmChecker:
                 return int(i)
         return -1
 
+    def first_invalid_each(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
+        """:meth:`first_invalid` by :meth:`is_valid`, one state at a time (checkers made of other checkers)."""
+        q = np.array(q_base, dtype=float)
+        for i in (range(len(Q_arm)) if order is None else order):
+            q[self.q_idx] = Q_arm[i]
+            if not self.is_valid(q):
+                return int(i)
+        return -1
+
     def segment_valid(self, q_base: np.ndarray, qa: np.ndarray, qb: np.ndarray, resolution: float, check_ends: bool = False) -> bool:
         """Whether the straight joint segment ``qa -> qb`` is valid at ``resolution`` [rad] (max over joints).
 
@@ -418,13 +427,7 @@ class CompositeChecker(ArmChecker):
     def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
         return [hit for p in self.parts for hit in p.collisions(q_full)]
 
-    def first_invalid(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
-        q = np.array(q_base, dtype=float)
-        for i in (range(len(Q_arm)) if order is None else order):
-            q[self.q_idx] = Q_arm[i]
-            if not self.is_valid(q):
-                return int(i)
-        return -1
+    first_invalid = ArmChecker.first_invalid_each
 
 
 class ZonedChecker(ArmChecker):
@@ -456,13 +459,7 @@ class ZonedChecker(ArmChecker):
     def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
         return self._checker(np.asarray(q_full, float)).collisions(q_full)
 
-    def first_invalid(self, q_base: np.ndarray, Q_arm: np.ndarray, order: np.ndarray | None = None) -> int:
-        q = np.array(q_base, dtype=float)
-        for i in (range(len(Q_arm)) if order is None else order):
-            q[self.q_idx] = Q_arm[i]
-            if not self.is_valid(q):
-                return int(i)
-        return -1
+    first_invalid = ArmChecker.first_invalid_each
 
 
 def bisection_order(n: int) -> np.ndarray:

@@ -144,7 +144,6 @@ def test_train_cli_trains_resumes_and_rejects_bad_input(tiny, capsys):
 @pytest.fixture(scope="module")
 def tiny_models(tiny):
     """Both models trained 2 steps on the tiny data set (a directory of their own: no test order)."""
-
     model = tiny["root"] / "eval_model"
     for kind in ("prehensile", "segmentation"):
         assert main(["train", kind, "--data", str(tiny["data"]), "--out", str(model), "--config", str(tiny["cfg"]), "--quiet"]) == 0
