@@ -42,6 +42,16 @@ def reduced_arm_model(robot: RobotModel, arm: Arm) -> pin.Model:
     return model
 
 
+def _dls_step(J: np.ndarray, err: np.ndarray, lam: float, max_step: float) -> np.ndarray:
+    """The damped least-squares joint step J^T (J J^T + lam I)^-1 err [rad], scaled so no joint moves
+    more than ``max_step`` [rad]."""
+    H = J @ J.T
+    H.flat[:: H.shape[0] + 1] += lam
+    dq = J.T @ dposv(H, err)[1]
+    step = float(np.abs(dq).max())
+    return dq * (max_step / step) if step > max_step else dq
+
+
 class PinocchioIK(RestartingIK):
     """Damped least squares (Levenberg-Marquardt) on the arm's reduced Pinocchio model."""
 
@@ -107,13 +117,7 @@ class PinocchioIK(RestartingIK):
                 checkpoint = e2
             if J is None:
                 J = pin.Jlog6(dM) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
-            H = J @ J.T
-            H.flat[::7] += lam
-            dq = J.T @ dposv(H, err)[1]
-            step = float(np.abs(dq).max())
-            if step > max_step:
-                dq *= max_step / step
-            q_try = q - dq
+            q_try = q - _dls_step(J, err, lam, max_step)
             out = (q_try < lower) | (q_try > upper)
             if out.any():
                 q_base = q.copy()
@@ -121,13 +125,7 @@ class PinocchioIK(RestartingIK):
                 e_base = err + J[:, out] @ (q_base[out] - q[out])
                 Jr = J.copy()
                 Jr[:, out] = 0.0
-                H = Jr @ Jr.T
-                H.flat[::7] += lam
-                dq = Jr.T @ dposv(H, e_base)[1]
-                step = float(np.abs(dq).max())
-                if step > max_step:
-                    dq *= max_step / step
-                q_try = np.minimum(np.maximum(q_base - dq, lower), upper)
+                q_try = np.minimum(np.maximum(q_base - _dls_step(Jr, e_base, lam, max_step), lower), upper)
             err_t, e2_t, pe2_t, re2_t, dM_t = self._error(q_try, goal, target)
             if e2_t < e2:
                 q, err, e2, pe2, re2, dM = q_try, err_t, e2_t, pe2_t, re2_t, dM_t
