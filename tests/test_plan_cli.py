@@ -1,7 +1,6 @@
 """``pgs plan``: writes trajectory.json as INTERFACES.md says; unreachable targets and bad input exit 3 / 2
 with one line naming the problem."""
 
-import importlib.util
 import json
 
 import numpy as np
@@ -71,7 +70,6 @@ settle: false
 """
 
 
-@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is None, reason="robot.scene is not in this build")
 def test_plan_avoids_what_the_sensor_sees_of_a_scene(capsys, tmp_path):
     """A tall wall between home and the target: planned without it the tool would cross it."""
     scene = tmp_path / "scene.yaml"

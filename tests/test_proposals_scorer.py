@@ -1,6 +1,5 @@
 """The Scorer interface, proposals.json exactly as INTERFACES.md says, and ``pgs propose``."""
 
-import importlib.util
 import json
 
 import numpy as np
@@ -123,7 +122,6 @@ settle: false
 """
 
 
-@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is None, reason="needs robot.scene and perception.sensor")
 def test_cli_propose_on_a_scene_file_end_to_end(tmp_path, capsys):
     scene = tmp_path / "scene.yaml"
     scene.write_text(SCENE)
@@ -143,11 +141,3 @@ def test_ik_reach_adapter_knows_each_arms_side(cfg):
     T = np.tile(np.diag([1.0, -1.0, -1.0, 1.0]), (2, 1, 1))  # top-down
     T[:, :3, 3] = [[0.40, -0.15, 0.05], [0.40, 0.50, 0.05]]
     assert reach("right", T).tolist() == [True, False]
-
-
-@pytest.mark.skipif(importlib.util.find_spec("robot.scene") is not None, reason="the scene module exists in this build")
-def test_cli_propose_scene_without_the_scene_module_says_so(tmp_path, capsys):
-    scene = tmp_path / "s.yaml"
-    scene.write_text("objects: []\n")
-    assert main(["propose", "--scene", str(scene), "--out", str(tmp_path / "o")]) == 2
-    assert "--cloud" in capsys.readouterr().err

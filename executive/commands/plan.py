@@ -44,12 +44,9 @@ def _scene_cloud(args, cfg):
         return points, cfg
     if args.scene is None:
         return None, cfg
-    try:
-        from perception.sensor import DepthSensor
-        from robot.scene import build_scene_world, config_for_scene, load_scene
-    except ImportError:
-        raise UsageError("--scene needs robot.scene and perception.sensor, which this build lacks; "
-                         "pass the scene's cloud with --cloud FILE.npz") from None
+    from perception.sensor import DepthSensor
+    from robot.scene import build_scene_world, config_for_scene, load_scene
+
     try:
         scene = load_scene(args.scene, cfg)
     except OSError as e:

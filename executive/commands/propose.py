@@ -41,13 +41,9 @@ def ik_reachable(cfg):
 
 
 def _observation_from_scene(cfg, path, seed: int):
-    try:
-        from perception.sensor import DepthSensor
-        from robot.scene import build_scene_world, load_scene
-    except ImportError as e:
-        raise UsageError(f"--scene needs robot.scene and perception.sensor, which this build lacks ({e.name}); "
-                         "give --cloud FILE.npz instead") from None
     from perception.observation import Observation
+    from perception.sensor import DepthSensor
+    from robot.scene import build_scene_world, load_scene
 
     try:
         scene = load_scene(path, cfg)
