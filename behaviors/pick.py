@@ -19,6 +19,8 @@ from robot.transforms import make_T, rpy_to_matrix
 
 #: [s] vacuum build-up after the valve opens
 SUCTION_SETTLE_S = 0.1
+#: [rad] a carry's tilt limit is at least the tool's tilt after the lift plus this
+TILT_SLACK_RAD = 0.05
 
 
 def log_attempt(mission, action, success: bool, **fields) -> None:
@@ -154,15 +156,19 @@ class Place(ScriptLeaf):
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                              Wait(m.cfg.mission.release_wait_s, label="drop")])
 
+        T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
+        exclude = self._stale_points(cloud, T_now)
+        # Joint paths keep the tool about as upright as it is now (it was lifted along its approach).
+        tilt_now = float(np.arccos(np.clip(-T_now[2, 2], -1.0, 1.0)))
+        max_tilt = min(np.pi, max(np.radians(m.cfg.mission.carry_max_tilt_deg), tilt_now + TILT_SLACK_RAD))
         # First straight tool lines, the tool's orientation kept (the object is carried as it was lifted,
         # the arm stays on its branch): up to the release height, then across to above the bin.
-        T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         up = max(0.0, d.release_height - T_now[2, 3])
         lines, q_line = [], q
         for stroke, purpose in ((np.array([0.0, 0.0, up]), "place-up"), (np.array([x - T_now[0, 3], y - T_now[1, 3], 0.0]), "place")):
             if np.linalg.norm(stroke) < 0.005:
                 continue
-            res = m.plan(PlanRequest(a.arm, q_line, stroke=stroke, cloud=cloud, exclude=a.exclude, attached=a.attached,
+            res = m.plan(PlanRequest(a.arm, q_line, stroke=stroke, cloud=cloud, exclude=exclude, attached=a.attached,
                                      speed=speed, seed=m.seed), purpose)
             if not res.success:
                 lines = None
@@ -180,11 +186,20 @@ class Place(ScriptLeaf):
         for (kind, goal), attached in [(goal, attached) for attached in (a.attached, None) for goal in goals]:
             where = ({"q_goal": goal} if kind == "q"
                      else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])})
-            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=a.exclude, attached=attached, speed=speed, seed=m.seed,
-                                      **where), "place")
+            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=exclude, attached=attached, speed=speed, seed=m.seed,
+                                      max_tilt_rad=max_tilt, **where), "place")
             if last.success:
                 return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _stale_points(self, cloud: np.ndarray, T_world_tcp: np.ndarray) -> np.ndarray:
+        """The points the planner ignores: the held object's own, and those its box overlaps where it
+        is now (within the octree's leaf and the padding). Those are stale (what the object was lifted
+        off) or the box over-fills the object's unseen underside; where the tool is, nothing can be."""
+        m, a = self.mission, self.mission.action
+        col = m.cfg.planning.collision
+        inside = a.attached.contains(cloud, T_world_tcp, col.octree_resolution + col.padding)
+        return a.exclude | inside
 
     def initialise(self) -> None:
         super().initialise()

@@ -79,6 +79,13 @@ class AttachedObject:
     half_extents: tuple[float, float, float]
     T_tcp_object: np.ndarray = field(repr=False)
 
+    def contains(self, points: np.ndarray, T_world_tcp: np.ndarray, margin: float = 0.0) -> np.ndarray:
+        """(N,) bool: the world ``points`` [m] inside the box grown by ``margin`` [m], the tool at
+        ``T_world_tcp``."""
+        T = np.asarray(T_world_tcp, float) @ np.asarray(self.T_tcp_object, float)
+        local = (np.asarray(points, float) - T[:3, 3]) @ T[:3, :3]
+        return np.all(np.abs(local) <= np.asarray(self.half_extents, float) + margin, axis=1)
+
 
 def _region_key(allow: AllowedRegion | None):
     if allow is None:
@@ -458,6 +465,48 @@ class ZonedChecker(ArmChecker):
 
     def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
         return self._checker(np.asarray(q_full, float)).collisions(q_full)
+
+    first_invalid = ArmChecker.first_invalid_each
+
+
+class UprightChecker(ArmChecker):
+    """Valid where ``inner`` is and the arm's tool z axis (the approach direction) stays within
+    ``max_tilt_rad`` of straight down: a path constraint for carrying a held object (a joint path
+    between two top-down poses may otherwise swing the tool over and fling the object)."""
+
+    def __init__(self, inner: ArmChecker, max_tilt_rad: float):
+        self.inner, self.max_tilt_rad = inner, float(max_tilt_rad)
+        self.world, self.arm, self.robot, self.model = inner.world, inner.arm, inner.robot, inner.model
+        self.allow, self.attached = getattr(inner, "allow", None), getattr(inner, "attached", None)
+        self.q_idx = inner.q_idx
+        self.data = inner.model.createData()
+        self._tcp = inner.robot.frame_id(inner.robot.tcp_frame(inner.arm))
+        self._min_down = float(np.cos(self.max_tilt_rad))
+        self.checks = 0
+
+    def tilt_rad(self, q_full: np.ndarray) -> float:
+        """Angle [rad] between the tool z axis and straight down at ``q_full``."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q_full, float))
+        z = pin.updateFramePlacement(self.model, self.data, self._tcp).rotation[:, 2]
+        return float(np.arccos(np.clip(-z[2], -1.0, 1.0)))
+
+    @property
+    def n_pairs(self) -> int:
+        return self.inner.n_pairs
+
+    def is_valid(self, q_full: np.ndarray) -> bool:
+        self.checks += 1
+        pin.forwardKinematics(self.model, self.data, q_full)
+        if -pin.updateFramePlacement(self.model, self.data, self._tcp).rotation[2, 2] < self._min_down:
+            return False
+        return self.inner.is_valid(q_full)
+
+    def collisions(self, q_full: np.ndarray) -> list[tuple[str, str]]:
+        hits = list(self.inner.collisions(q_full))
+        tilt = self.tilt_rad(q_full)
+        if tilt > self.max_tilt_rad:
+            hits.append(("tool", f"tilted {np.degrees(tilt):.0f} deg > {np.degrees(self.max_tilt_rad):.0f} deg"))
+        return hits
 
     first_invalid = ArmChecker.first_invalid_each
 

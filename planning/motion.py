@@ -28,7 +28,7 @@ import pinocchio as pin
 
 from executive.config import PgsConfig
 from planning.cartesian import check_line, tool_line
-from planning.collision_world import AllowedRegion, ArmChecker, AttachedObject, CollisionWorld, ZonedChecker
+from planning.collision_world import AllowedRegion, ArmChecker, AttachedObject, CollisionWorld, UprightChecker, ZonedChecker
 from planning.ik import RestartingIK, make_ik_solver
 from planning.ik.result import IKResult, IKStatus
 from planning.ik.seeds import SeedLibrary
@@ -83,6 +83,8 @@ class PlanRequest:
         speed: fraction (0, 1] of the arm's velocity, acceleration and jerk limits (lower while
             carrying an object, so the grip holds through the accelerations).
         seed: randomness of IK restarts and the planner; the same seed gives the same plan.
+        max_tilt_rad: a path constraint: the tool z axis stays within this angle [rad] of straight
+            down all along a joint path (carrying a held object); None: no constraint.
     """
 
     arm: Arm
@@ -98,6 +100,7 @@ class PlanRequest:
     retimer: str | None = None
     speed: float = 1.0
     seed: int = 0
+    max_tilt_rad: float | None = None
 
     def __repr__(self) -> str:
         parts = [f"arm={self.arm}"]
@@ -122,6 +125,8 @@ class PlanRequest:
         if self.speed != 1.0:
             parts.append(f"speed={self.speed:g}")
         parts.append(f"seed={self.seed}")
+        if self.max_tilt_rad is not None:
+            parts.append(f"max_tilt={np.degrees(self.max_tilt_rad):.0f} deg")
         return f"PlanRequest({', '.join(parts)})"
 
     def problems(self, robot: RobotModel) -> list[str]:
@@ -150,6 +155,8 @@ class PlanRequest:
             out.append(f"speed must be in (0, 1], got {self.speed}")
         if self.cloud is not None and np.asarray(self.cloud).ndim != 2:
             out.append("cloud must be an N x 3 array")
+        if self.max_tilt_rad is not None and not 0.0 < self.max_tilt_rad <= np.pi:
+            out.append(f"max_tilt_rad must be in (0, pi], got {self.max_tilt_rad}")
         return out
 
 
@@ -242,6 +249,8 @@ class MotionPlanner:
         q_start = np.array(request.q_start, dtype=float)
         world = self.world(request.cloud, q_start, request.exclude)
         transit = world.checker(arm, attached=request.attached)
+        if request.max_tilt_rad is not None:
+            transit = UprightChecker(transit, request.max_tilt_rad)
         timings["world"] = (time.perf_counter() - t0) * 1000.0
         if not transit.is_valid(q_start) and request.stroke is None:
             hits = ", ".join(f"{a}-{b}" for a, b in transit.collisions(q_start)[:3])

@@ -195,3 +195,40 @@ def test_push_stroke_may_touch_only_the_band_it_sweeps(cfg, planner, home, robot
     assert push.success, push.reason
     p_end = robot_model.fk(robot_model.compose({arm: push.trajectory.q[-1]}, home), "tcp_r")[:3, 3]
     np.testing.assert_allclose(p_end, T[:3, 3] + stroke, atol=1e-3)
+
+
+def _tilt_deg(robot_model, q_full, arm):
+    T = robot_model.fk(q_full, robot_model.tcp_frame(arm))
+    return float(np.degrees(np.arccos(np.clip(-T[2, 2], -1.0, 1.0))))
+
+
+def test_carry_path_keeps_the_tool_upright(cfg, planner, home, robot_model):
+    """A joint path between two top-down tool poses with max_tilt_rad: every timed sample keeps the
+    tool within the limit of pointing down; a start tilted beyond it is refused with the reason."""
+    arm = "right"
+    ends = []
+    for xyz in ([0.42, -0.25, 0.20], [0.04, -0.40, 0.20]):
+        res = planner.plan(PlanRequest(arm, home, target=ToolTarget(T_from_xyz_rpy(xyz, [np.pi, 0, 0]), Symmetry.NONE)))
+        assert res.success, res.reason
+        ends.append(res.q_goal)
+    q_from = robot_model.compose({arm: ends[0]}, home)
+    limit = np.radians(35.0)
+    res = planner.plan(PlanRequest(arm, q_from, q_goal=ends[1], max_tilt_rad=limit, seed=3))
+    assert res.success, res.reason
+    tilts = [_tilt_deg(robot_model, robot_model.compose({arm: q}, home), arm) for q in res.trajectory.q]
+    assert max(tilts) <= 35.0 + 1.0  # samples between the checked states (planner resolution) may lean a little more
+    # At home the tool leans about 10 deg: as a start it breaks a 5 deg limit.
+    assert _tilt_deg(robot_model, home, arm) > 5.0
+    refused = planner.plan(PlanRequest(arm, home, q_goal=ends[1], max_tilt_rad=np.radians(5.0)))
+    assert refused.status is PlanStatus.START_IN_COLLISION and "tilted" in refused.reason
+
+
+def test_attached_box_contains_the_points_it_overlaps():
+    T_tcp_object = np.eye(4)
+    T_tcp_object[2, 3] = 0.03
+    held = AttachedObject("left", (0.02, 0.01, 0.03), T_tcp_object)
+    T_world_tcp = T_from_xyz_rpy([0.3, 0.1, 0.2], [np.pi, 0, np.pi / 2])  # tool down, turned 90 deg about z
+    # The box spans z 0.14-0.20 (its centre 3 cm below the TCP); its 2 cm half extent (tool x) runs along world y.
+    pts = np.array([[0.3, 0.1, 0.17], [0.3, 0.119, 0.17], [0.319, 0.1, 0.17], [0.3, 0.1, 0.145], [0.3, 0.1, 0.205]])
+    assert held.contains(pts, T_world_tcp).tolist() == [True, True, False, True, False]
+    assert held.contains(pts, T_world_tcp, margin=0.01).tolist() == [True, True, True, True, True]
