@@ -60,7 +60,7 @@ planning:
     octree_resolution: 0.01        # [m] scene octree leaf size
     table_clearance: 0.004         # [m] cloud points lower than this are table, covered by the table box
     padding: 0.005                 # [m] margin to the bins and the scene
-    table_padding: 0.002           # [m] margin to the table top (known exactly; fingertips go within 3 mm of it)
+    table_padding: 0.0005          # [m] margin to the table top (known exactly; fingertips go within 1 mm of it, proposals.grasp.table_clearance)
     robot_filter_margin: 0.01      # [m] cloud points this close to the robot are the robot itself
     allow_radius: 0.07             # [m] target neighbourhood (horizontal radius) the tool may touch (covers the gripper housing) ...
     allow_distance: 0.06           # [m] ... during the last centimetres of an approach (fingers reach 22 mm past the TCP)
@@ -183,7 +183,7 @@ proposals:
     friction: 0.5                  # conservative against the simulator's 0.8
     width_margin: 0.003            # [m] per side (the fingers open to the contact width + 2x this: objects up to 44 mm fit the 50 mm gripper)
     min_clearance: 0.002           # [m] per side
-    table_clearance: 0.003         # [m] fingertips over the table (a 10 mm pen: contacts 1.5 mm inside the pad tips)
+    table_clearance: 0.001         # [m] fingertips over the table: below the centre of the thinnest wire (r 1.5 mm), so the pads close on its equator, not above it (which squeezes it out)
     approach_distance: 0.05        # [m]
     contact_band: 0.003            # [m]
     side_view_angle_deg: 60.0      # nearer face-on, a contact on a surface's rim takes its hidden side along the view ray
@@ -200,6 +200,7 @@ proposals:
     b: 500.0                       # [1/m]: sigma = 1 mm gives exp(-0.5) = 0.61
     ring_search_radius: 0.004      # [m] ~0.7x the cloud spacing
     ring_max_depth: 0.004          # [m] a rim point farther from the ring plane leaks (the bellows lip reaches 4 mm: robot control.suction.seal_gap_m)
+    ring_max_warp: 0.0005          # [m] a rim bent out of plane by more than this leaks (robot control.suction.flatness_m): the side of a can or lying bottle (r 17-24 mm bends a 10 mm rim 1-1.5 mm)
     interior_ring: true
     normal_std_b: 5.0              # [1/rad]
     threshold: 0.3                 # the paper's u

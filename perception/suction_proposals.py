@@ -12,7 +12,9 @@ paper's projection distances: the least-squares residuals have zero mean) and ``
 inward normal. Ring completeness (SuctionNet-1Billion): a ring point whose ray meets no surface of
 the same object within ``ring_max_depth`` of the ring plane is a gap (the rim hangs over an edge, a
 hole or a neighbour) and the seal score is 0; with ``interior_ring`` a ring at ``r / 2`` must also
-meet the surface (a hole under the cup leaks). The projection reads the organized XYZ image when
+meet the surface (a hole under the cup leaks). A rim the surface bends out of plane by more than
+``ring_max_warp`` (a saddle fitted to the rings, :func:`ring_warp`: the side of a can or a lying
+bottle) leaks too: the score is 0. The projection reads the organized XYZ image when
 there is one (camera resolution); on a bare cloud it takes the mean depth of the points within
 ``ring_search_radius`` (at least twice the mean point spacing) of each ray.
 
@@ -71,13 +73,39 @@ class SuctionProposals:
 
 @dataclass(frozen=True)
 class SealResult:
-    """Per candidate: ``score`` S (0 where the ring is incomplete), ``complete`` (ring and interior
-    met the surface), ``sigma`` [m] plane-fit RMS, ``cos`` = cos(M, M1)."""
+    """Per candidate: ``score`` S (0 where the ring is incomplete or warped), ``complete`` (ring and
+    interior met the surface), ``sigma`` [m] plane-fit RMS, ``cos`` = cos(M, M1), ``warp`` [m] the
+    rim's saddle deviation from a plane (inf where incomplete)."""
 
     score: np.ndarray
     complete: np.ndarray
     sigma: np.ndarray
     cos: np.ndarray
+    warp: np.ndarray
+
+
+def ring_warp(contacts: np.ndarray, centres: np.ndarray, approach: np.ndarray, radius: float) -> np.ndarray:
+    """How far [m] a rim of ``radius`` on the surface the contacts sample departs from a plane.
+
+    A quadric ``w = a + b u + c v + m (u^2 + v^2) + p (u^2 - v^2) + q 2uv`` is fitted by least squares
+    to the contacts ``(m, n, 3)`` in the frame of each candidate (``u, v`` across ``approach``, ``w``
+    along it). On a circle of radius ``rho`` the quadric is a plane plus the saddle
+    ``rho^2 (p cos 2t + q sin 2t)``: a rim on it deviates ``rho^2 sqrt(p^2 + q^2)`` from the best plane
+    (a cylinder of radius R: ``rho^2 / 4R``; a sphere: 0, its rim is a planar circle). A lip stiffer
+    than that deviation leaks. With one ring only (all contacts at one radius) the ``m`` term is the
+    constant and is left out."""
+    e1, e2 = orthonormal_basis(approach)
+    d = contacts - centres[:, None, :]
+    u, v = np.einsum("mnd,md->mn", d, e1), np.einsum("mnd,md->mn", d, e2)
+    w = np.einsum("mnd,md->mn", d, approach)
+    cols = [np.ones_like(u), u, v, u * u - v * v, 2.0 * u * v]
+    r2 = u * u + v * v
+    if np.ptp(r2) > 0.01 * radius**2:
+        cols.append(r2)
+    A = np.stack(cols, axis=2)
+    AtA = np.einsum("mni,mnj->mij", A, A) + 1e-12 * np.eye(A.shape[2])
+    coef = np.linalg.solve(AtA, np.einsum("mni,mn->mi", A, w)[..., None])[..., 0]
+    return radius**2 * np.hypot(coef[:, 3], coef[:, 4])
 
 
 def project_ring_cloud(
@@ -195,9 +223,14 @@ def seal_scores(projector, centres: np.ndarray, approach: np.ndarray, centre_lab
     """
     contacts, hit = projector(centres, approach, centre_labels, cup_radius, cfg.ring_samples)
     complete = hit.all(axis=1)
+    surface = contacts
     if cfg.interior_ring:
-        _, hit_in = projector(centres, approach, centre_labels, cup_radius / 2, max(cfg.ring_samples // 2, 3))
+        inner, hit_in = projector(centres, approach, centre_labels, cup_radius / 2, max(cfg.ring_samples // 2, 3))
         complete &= hit_in.all(axis=1)
+        surface = np.concatenate([contacts, inner], axis=1)
+    warp = np.full(len(centres), np.inf)
+    if np.any(complete):
+        warp[complete] = ring_warp(surface[complete], centres[complete], approach[complete], cup_radius)
     mean = contacts.mean(axis=1, keepdims=True)
     d = contacts - mean
     cov = np.einsum("mni,mnj->mij", d, d) / contacts.shape[1]
@@ -207,8 +240,8 @@ def seal_scores(projector, centres: np.ndarray, approach: np.ndarray, centre_lab
     residual = np.einsum("mnd,md->mn", d, plane_n)
     sigma = np.sqrt(np.mean(residual**2, axis=1))
     cos = np.clip(-np.sum(plane_n * approach, axis=1), 0.0, 1.0)  # M = -plane_n
-    score = np.where(complete, np.exp(-cfg.b * sigma) * cos, 0.0)
-    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos)
+    score = np.where(complete & (warp <= cfg.ring_max_warp), np.exp(-cfg.b * sigma) * cos, 0.0)
+    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp)
 
 
 def normal_std_scores(

@@ -96,18 +96,50 @@ def test_seal_is_zero_across_a_gap_between_two_plates(scfg):
     assert seal_at(gapped, [0, 0.0, 0.02], DOWN, scfg).score[0] == 0.0
 
 
-def test_seal_on_a_cylinder_matches_the_plane_fit_residual(scfg):
-    R = 0.03
-    ang = np.arange(-0.9, 0.9, 0.0005 / R)
-    xs = np.arange(-0.03, 0.03, 0.0005)
+def cylinder(R, half_length=0.03, step=0.0005):
+    """Points on the top of a cylinder of radius ``R`` along x, its top line at z = R."""
+    ang = np.arange(-0.9, 0.9, step / R)
+    xs = np.arange(-half_length, half_length, step)
     A, X = np.meshgrid(ang, xs)
-    pts = np.column_stack([X.ravel(), R * np.sin(A.ravel()), R * np.cos(A.ravel())])
-    r = seal_at(pts, [0, 0, R], DOWN, scfg)
+    return np.column_stack([X.ravel(), R * np.sin(A.ravel()), R * np.cos(A.ravel())])
+
+
+@pytest.mark.parametrize("R", [0.03, 0.10])
+def test_seal_on_a_cylinder_matches_the_plane_fit_residual_and_the_rim_warp(scfg, R):
+    """sigma and warp of a rim on a cylinder as the geometry gives them; the score is the paper's
+    formula where the rim bends less than ring_max_warp (R = 10 cm) and 0 where it bends more (3 cm)."""
+    r = seal_at(cylinder(R), [0, 0, R], DOWN, scfg)
     sigma_expected = R_CUP**2 / (4 * R * np.sqrt(2))  # residual of r^2 cos^2(phi) / 2R after the plane fit
+    warp_expected = R_CUP**2 / (4 * R)  # the saddle's amplitude on the rim
     assert r.complete[0]
     assert r.sigma[0] == pytest.approx(sigma_expected, rel=0.1)
-    assert r.score[0] == pytest.approx(np.exp(-scfg.b * r.sigma[0]) * r.cos[0], rel=1e-9)
-    assert r.score[0] < seal_at(grid(), [0, 0, 0.02], DOWN, scfg).score[0]
+    assert r.warp[0] == pytest.approx(warp_expected, rel=0.1)
+    if warp_expected <= scfg.ring_max_warp:
+        assert r.score[0] == pytest.approx(np.exp(-scfg.b * r.sigma[0]) * r.cos[0], rel=1e-9)
+        assert r.score[0] < seal_at(grid(), [0, 0, 0.02], DOWN, scfg).score[0]
+    else:
+        assert r.score[0] == 0.0
+
+
+def test_rim_on_a_sphere_is_planar(scfg):
+    """A sphere bends a rim into a smaller circle, still planar: no warp (a cup seals on a ball)."""
+    R = 0.03
+    g = grid(half=0.02, step=0.0005)[:, :2]
+    pts = np.column_stack([g, np.sqrt(R**2 - np.sum(g**2, axis=1))])
+    r = seal_at(pts, [0, 0, R], DOWN, scfg)
+    assert r.complete[0]
+    assert r.warp[0] < 2e-5
+    assert r.score[0] > 0.9
+
+
+def test_rim_warp_on_a_noisy_plane_stays_below_the_limit(scfg, rng):
+    """The sensor's 0.5 mm depth noise: the fitted saddle of a flat patch stays well under ring_max_warp."""
+    pts = grid(step=0.0014)
+    warps = []
+    for _ in range(20):
+        noisy = pts + np.column_stack([np.zeros((len(pts), 2)), rng.normal(0.0, 0.0005, len(pts))])
+        warps.append(seal_at(noisy, [0, 0, 0.02], DOWN, scfg).warp[0])
+    assert np.median(warps) < 0.4 * scfg.ring_max_warp
 
 
 def test_seal_cosine_term_is_the_angle_to_the_fitted_plane(scfg):
