@@ -200,11 +200,13 @@ class Mission:
             lim = self.robot.limits(arm)
             arms[arm] = np.clip(self.backend.q(arm), lim.lower, lim.upper)
         q = self.robot.compose(arms)
+        model = self.robot.model
         for arm, tool in self.tools.items():
             if tool.kind == "gripper":
                 half = 0.5 * self.backend.tool(arm).finger_width_m
                 for name in tool.finger_joints:
-                    q[self.robot.model.idx_qs[self.robot.model.getJointId(name)]] = half
+                    i = model.idx_qs[model.getJointId(name)]
+                    q[i] = min(max(half, model.lowerPositionLimit[i]), model.upperPositionLimit[i])  # shut fingers read -1 mm
         return q
 
     def plan(self, request, purpose: str):

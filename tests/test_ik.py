@@ -136,3 +136,17 @@ def test_same_seed_same_solution(home, solvers):
 def test_unknown_solver_names_the_valid_ones(cfg, robot_model):
     with pytest.raises(ValueError, match="valid: pinocchio, placo"):
         make_ik_solver(cfg, robot_model, "right", solver="trac_ik")
+
+
+@pytest.mark.parametrize("name", SOLVERS)
+@pytest.mark.parametrize("arm", ARMS)
+def test_fingers_read_past_their_limit_do_not_break_ik(robot_model, home, solvers, name, arm):
+    """A gripper squeezed shut on nothing reads its fingers 1 mm past the closed limit; the other
+    joints of the configuration are context, and IK of either arm still solves."""
+    q = home.copy()
+    q[-2:] = -0.0011
+    assert q[-1] < robot_model.model.lowerPositionLimit[-1]
+    side = 1.0 if arm == "left" else -1.0
+    T = T_from_xyz_rpy([0.35, side * 0.2, 0.05], [np.pi, 0, 0])
+    res = solvers[(name, arm)].solve(ToolTarget(T, Symmetry.NONE), q, rng=np.random.default_rng(0), time_budget_s=0.1)
+    assert res.success, res.reason

@@ -116,6 +116,10 @@ class PlacoIK(RestartingIK):
         collisions.self_collisions_trigger = COLLISION_TRIGGER
         self._q_offset = 7  # PlaCo's configuration starts with the floating base (xyz + quaternion)
         self._arm_slots = self._q_offset + robot.q_indices(arm)
+        # The joint-limit constraint covers the masked joints too: one given a hair past its limit (a
+        # finger pressed shut reads -1 mm) makes every QP infeasible, so the state is clipped to them.
+        self._q_lower = np.array(robot.model.lowerPositionLimit, dtype=float)
+        self._q_upper = np.array(robot.model.upperPositionLimit, dtype=float)
 
     def _make_solver(self, names: list[str], arm_joints: set[str]):
         solver = placo.KinematicsSolver(self.wrapper)
@@ -131,7 +135,7 @@ class PlacoIK(RestartingIK):
 
     def _set_state(self, q_arm: np.ndarray, q_full: np.ndarray) -> None:
         q = self.wrapper.state.q
-        q[self._q_offset:] = q_full
+        q[self._q_offset:] = np.minimum(np.maximum(q_full, self._q_lower), self._q_upper)
         q[self._arm_slots] = q_arm
         self.wrapper.state.q = q
         self.wrapper.update_kinematics()
