@@ -25,7 +25,10 @@ Collision: no point may lie inside the cup (beyond ``ring_max_depth`` behind the
 in the rim), the tube, the housing (its circumscribed cylinder) or their sweep over the last
 ``approach_distance`` of a straight approach.
 
-Each proposal is ``T_world_tcp``: origin at the contact point (the cup face centre), z = ``M1``.
+Each proposal is ``T_world_tcp``: origin at the cup face centre, z = ``M1``. With the seal score
+the face lies on the rim's plane: the contact point moved along ``M1`` by the rim's mean depth
+(``SealResult.rim_depth``, below the crown of a convex surface), where the lip meets the surface all
+round; with Normal-STD it is the contact point.
 """
 
 from __future__ import annotations
@@ -75,13 +78,16 @@ class SuctionProposals:
 class SealResult:
     """Per candidate: ``score`` S (0 where the ring is incomplete or warped), ``complete`` (ring and
     interior met the surface), ``sigma`` [m] plane-fit RMS, ``cos`` = cos(M, M1), ``warp`` [m] the
-    rim's saddle deviation from a plane (inf where incomplete)."""
+    rim's saddle deviation from a plane (inf where incomplete), ``rim_depth`` [m] how far beyond the
+    contact point along the approach the rim meets the surface on average (> 0 on a convex surface,
+    where the lip touches below the crown; 0 where incomplete)."""
 
     score: np.ndarray
     complete: np.ndarray
     sigma: np.ndarray
     cos: np.ndarray
     warp: np.ndarray
+    rim_depth: np.ndarray
 
 
 def ring_warp(contacts: np.ndarray, centres: np.ndarray, approach: np.ndarray, radius: float) -> np.ndarray:
@@ -241,7 +247,8 @@ def seal_scores(projector, centres: np.ndarray, approach: np.ndarray, centre_lab
     sigma = np.sqrt(np.mean(residual**2, axis=1))
     cos = np.clip(-np.sum(plane_n * approach, axis=1), 0.0, 1.0)  # M = -plane_n
     score = np.where(complete & (warp <= cfg.ring_max_warp), np.exp(-cfg.b * sigma) * cos, 0.0)
-    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp)
+    rim_depth = np.where(complete, np.einsum("mnd,md->m", contacts - centres[:, None, :], approach) / contacts.shape[1], 0.0)
+    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp, rim_depth)
 
 
 def normal_std_scores(
@@ -365,11 +372,16 @@ def propose_suctions(
     approach = -nrm[cand]
     if cfg.method == "seal":
         proj = ring_projector(pts, labels, tree, cfg, xyz_image, K, T_world_camera, dense_points, dense_labels)
-        score = seal_scores(proj, pts[cand], approach, labels[cand], geom.cup_radius, cfg).score
+        seal = seal_scores(proj, pts[cand], approach, labels[cand], geom.cup_radius, cfg)
+        score, rim_depth = seal.score, seal.rim_depth
     else:
         score = normal_std_scores(tree, nrm, labels, pts[cand], labels[cand], geom.cup_radius, cfg.normal_std_b)
+        rim_depth = np.zeros(len(cand))
     e1, e2 = orthonormal_basis(approach)
-    T = frames_from_axes(e1, e2, approach, pts[cand])
+    # The cup face sits where its lip meets the surface: on the rim's plane (below the crown of a
+    # convex surface), so a lip that reaches seal_gap in front of the face touches all round.
+    face = pts[cand] + np.clip(rim_depth, -cfg.ring_max_depth, cfg.ring_max_depth)[:, None] * approach
+    T = frames_from_axes(e1, e2, approach, face)
     positive = score > cfg.threshold
     coarse = voxel_downsample(pts, _HOUSING_VOXEL)[0]
     collide = cup_in_collision(T[positive], tree, pts, geom, cfg.cup_clearance, cfg.ring_max_depth, cfg.approach_distance,

@@ -121,8 +121,9 @@ def test_seal_on_a_cylinder_matches_the_plane_fit_residual_and_the_rim_warp(scfg
         assert r.score[0] == 0.0
 
 
-def test_rim_on_a_sphere_is_planar(scfg):
-    """A sphere bends a rim into a smaller circle, still planar: no warp (a cup seals on a ball)."""
+def test_rim_on_a_sphere_is_planar_and_below_the_crown(scfg):
+    """A sphere bends a rim into a smaller circle, still planar: no warp (a cup seals on a ball); the
+    rim lies below the crown by the sagitta."""
     R = 0.03
     g = grid(half=0.02, step=0.0005)[:, :2]
     pts = np.column_stack([g, np.sqrt(R**2 - np.sum(g**2, axis=1))])
@@ -130,6 +131,10 @@ def test_rim_on_a_sphere_is_planar(scfg):
     assert r.complete[0]
     assert r.warp[0] < 2e-5
     assert r.score[0] > 0.9
+    # The lip meets the ball below its crown: the cup face goes there (1.7 mm down for R = 3 cm; the
+    # cloud projection averages a ray's nearest points, which lean toward the crown).
+    assert r.rim_depth[0] == pytest.approx(R - np.sqrt(R**2 - R_CUP**2), rel=0.15)
+    assert seal_at(grid(), [0, 0, 0.02], DOWN, scfg).rim_depth[0] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_rim_warp_on_a_noisy_plane_stays_below_the_limit(scfg, rng):
