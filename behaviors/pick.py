@@ -15,6 +15,7 @@ from py_trees.common import Status
 from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
+from robot.backends.outcome import read_pick
 from robot.transforms import make_T, rpy_to_matrix
 
 #: [s] vacuum build-up after the valve opens
@@ -73,8 +74,6 @@ class Engage(ScriptLeaf):
                        Wait(SUCTION_SETTLE_S, label="vacuum")])
 
     def done(self, script) -> Status:
-        from robot.backends.outcome import read_pick
-
         m, a = self.mission, self.mission.action
         a.engaged = read_pick(m.backend.tool(a.arm)).reason
         T = m.backend.T_world_tcp(a.arm)
@@ -122,8 +121,6 @@ class Verify(MissionLeaf):
     """Read the tool's sensors: holding (finger width / vacuum) or not (slip / seal)."""
 
     def update(self) -> Status:
-        from robot.backends.outcome import read_pick
-
         m, a = self.mission, self.mission.action
         outcome = read_pick(m.backend.tool(a.arm))
         a.lifted = outcome.reason
@@ -216,8 +213,6 @@ class Place(ScriptLeaf):
     def _watch_carry(self) -> str:
         """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
         attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
-        from robot.backends.outcome import read_pick
-
         m, a = self.mission, self.mission.action
         if a.logged:
             return ""
@@ -226,25 +221,29 @@ class Place(ScriptLeaf):
             self._held_over_bin = self._over_bin()
             return ""
         if self._over_bin():
-            log_attempt(m, a, True, sensor=f"released over the bin early ({outcome.reason})", engaged=a.engaged,
-                        lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4))
+            self._delivered(f"released over the bin early ({outcome.reason})")
             return ""
-        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
-        return a.failure[1]
+        return self._dropped(outcome)
 
     def _still_holding(self) -> str:
         """The tool sensors over the bin, before the release: the attempt's outcome."""
-        from robot.backends.outcome import read_pick
-
         m, a = self.mission, self.mission.action
         if a.logged:
             return ""
         outcome = read_pick(m.backend.tool(a.arm))
         # Lost since the last look, which saw it held over the bin: it fell into the bin.
         if outcome.held or self._held_over_bin:
-            log_attempt(m, a, True, sensor=outcome.reason, engaged=a.engaged, lifted=a.lifted,
-                        tcp_error_m=round(a.engaged_error_m, 4))
+            self._delivered(outcome.reason)
             return ""
+        return self._dropped(outcome)
+
+    def _delivered(self, sensor: str) -> None:
+        m, a = self.mission, self.mission.action
+        log_attempt(m, a, True, sensor=sensor, engaged=a.engaged, lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4))
+
+    def _dropped(self, outcome) -> str:
+        """Fail the attempt as a drop in transit; the reason stops the carry."""
+        a = self.mission.action
         a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
         return a.failure[1]
 

@@ -45,3 +45,14 @@ def home_q(cfg, robot_model):
 @pytest.fixture()
 def rng():
     return np.random.default_rng(12345)
+
+
+@pytest.fixture()
+def one_torch_thread():
+    """Tiny models: one torch thread is as fast and does not spin against other jobs on the 2 cores."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -16,13 +16,7 @@ from perception.pgsnet.synthetic import synthetic_sample, tiny_network_config
 from perception.pgsnet.train import TrainingError, load_model, train_prehensile, train_segmentation
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models: one torch thread is as fast and does not spin against other jobs on the 2 cores."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")
