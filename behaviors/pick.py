@@ -22,6 +22,8 @@ from robot.transforms import make_T, rpy_to_matrix
 SUCTION_SETTLE_S = 0.1
 #: [rad] a carry's tilt limit is at least the tool's tilt after the lift plus this
 TILT_SLACK_RAD = 0.05
+#: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
+CARRY_WALL_CLEARANCE = 0.01
 
 
 def log_attempt(mission, action, success: bool, **fields) -> None:
@@ -159,35 +161,76 @@ class Place(ScriptLeaf):
         tilt_now = float(np.arccos(np.clip(-T_now[2, 2], -1.0, 1.0)))
         max_tilt = min(np.pi, max(np.radians(m.cfg.mission.carry_max_tilt_deg), tilt_now + TILT_SLACK_RAD))
         # First straight tool lines, the tool's orientation kept (the object is carried as it was lifted,
-        # the arm stays on its branch): up to the release height, then across to above the bin.
-        up = max(0.0, d.release_height - T_now[2, 3])
-        lines, q_line = [], q
-        for stroke, purpose in ((np.array([0.0, 0.0, up]), "place-up"), (np.array([x - T_now[0, 3], y - T_now[1, 3], 0.0]), "place")):
-            if np.linalg.norm(stroke) < 0.005:
-                continue
-            res = m.plan(PlanRequest(a.arm, q_line, stroke=stroke, cloud=cloud, exclude=exclude, attached=a.attached,
-                                     speed=speed, seed=m.seed), purpose)
-            if not res.success:
-                lines = None
-                break
-            lines.append(res.trajectory)
-            q_line = q_line.copy()
-            q_line[m.robot.q_indices(a.arm)] = res.trajectory.q[-1]
+        # the arm stays on its branch): up to the carry height, then across to above the bin, straight
+        # or (when the straight line passes too near the robot's body) out along y first at
+        # ``mission.carry_via_x`` or farther from the body.
+        z_carry = self._carry_height(T_now)
+        lines, ends = self._carry_lines(q, T_now, z_carry, cloud, exclude, speed)
         if lines:
             return script(lines)
-        # Then a free path to the drop-off configuration on the home branch, then to tool poses over
-        # the bin at a few yaws; each with the held object as an obstacle, then without it.
+        # Then a free path: to the joints where a line the arm could follow but not sweep free ended over
+        # the bin (the same branch), to the drop-off configuration on the home branch, then to tool poses
+        # over the bin at a few yaws; each with the held object as an obstacle, then without it.
         last = None
-        q_drop = m.drop_configuration(a.arm)
-        goals = ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
+        q_drop = m.drop_configuration(a.arm) if z_carry <= d.release_height else None
+        goals = [("q", qe) for qe in ends] + ([("q", q_drop)] if q_drop is not None else []) + [("yaw", yaw) for yaw in (yaw_now, 0.0, np.pi / 2)]
         for (kind, goal), attached in [(goal, attached) for attached in (a.attached, None) for goal in goals]:
             where = ({"q_goal": goal} if kind == "q"
-                     else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, d.release_height])})
+                     else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, z_carry])})
             last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=exclude, attached=attached, speed=speed, seed=m.seed,
                                       max_tilt_rad=max_tilt, **where), "place")
             if last.success:
                 return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _carry_height(self, T_now: np.ndarray) -> float:
+        """[m] TCP height of the carry: the release height, or higher when the held object's box hangs
+        so far below the tool that it would sweep the bin's walls (a box filled down to the table
+        under a stacked object)."""
+        m, a = self.mission, self.mission.action
+        d = m.cfg.world.dropoff
+        hang = float(T_now[2, 3]) - a.attached.lowest_z(T_now)
+        return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + m.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
+
+    def _carry_lines(self, q: np.ndarray, T_now: np.ndarray, z_carry: float, cloud, exclude, speed: float) -> tuple[list | None, list]:
+        """Trajectories along straight tool lines to above the bin (None when no line set is free), and the
+        arm joints over the bin where a line the arm could follow was blocked (goals for a free path)."""
+        m, a = self.mission, self.mission.action
+        x, y = getattr(m.cfg.world.dropoff, a.arm)
+        idx = m.robot.q_indices(a.arm)
+        ends = []
+
+        def line(q_from, stroke, purpose):
+            if np.linalg.norm(stroke) < 0.005:
+                return None, q_from
+            res = m.plan(PlanRequest(a.arm, q_from, stroke=stroke, cloud=cloud, exclude=exclude, attached=a.attached,
+                                     speed=speed, seed=m.seed), purpose)
+            if not res.success:
+                if res.q_goal is not None and purpose == "place" and np.allclose(res.T_world_tcp[:2, 3], (x, y), atol=1e-6):
+                    ends.append(np.asarray(res.q_goal, float))
+                return False, q_from
+            q_to = q_from.copy()
+            q_to[idx] = res.trajectory.q[-1]
+            return res.trajectory, q_to
+
+        up, q_up = line(q, np.array([0.0, 0.0, max(0.0, z_carry - T_now[2, 3])]), "place-up")
+        if up is False:
+            return None, ends
+        p_up = np.array([T_now[0, 3], T_now[1, 3], max(z_carry, T_now[2, 3])])
+        via_x = max(float(p_up[0]), m.cfg.mission.carry_via_x)
+        for corners in ([(x, y)], [(via_x, y), (x, y)]):
+            out, q_line, p = [up] if up is not None else [], q_up, p_up
+            for cx, cy in corners:
+                traj, q_line = line(q_line, np.array([cx - p[0], cy - p[1], 0.0]), "place")
+                if traj is False:
+                    out = None
+                    break
+                if traj is not None:
+                    out.append(traj)
+                p = np.array([cx, cy, p[2]])
+            if out:
+                return out, ends
+        return None, ends
 
     def _stale_points(self, cloud: np.ndarray, T_world_tcp: np.ndarray) -> np.ndarray:
         """The points the planner ignores: the held object's own, and those its box overlaps where it

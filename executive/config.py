@@ -1244,6 +1244,7 @@ class MissionConfig:
     lift_height: float  # [m] straight lift after the tool engaged
     carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
     carry_max_tilt_deg: float  # [deg] joint paths to the bin keep the tool within this of pointing down (or its tilt after the lift)
+    carry_via_x: float  # [m] a straight carry to the bin that passes too near the body goes out along y at least this far forward first
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes
     gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
@@ -1275,6 +1276,7 @@ class MissionConfig:
             v = getattr(self, name)
             _check(0.0 <= v <= 0.3, name, f"must be in [0, 0.3] m, got {v}")
         _check(5.0 <= self.carry_max_tilt_deg <= 180.0, "carry_max_tilt_deg", f"must be in [5, 180] deg (180: no constraint), got {self.carry_max_tilt_deg}")
+        _check(0.0 <= self.carry_via_x <= 1.0, "carry_via_x", f"must be in [0, 1] m (world x of the detour's corner), got {self.carry_via_x}")
         _check(0.05 <= self.push_speed <= 1.0, "push_speed", f"must be in [0.05, 1] (a fraction of the joint limits), got {self.push_speed}")
         _check(0 <= self.max_revivals <= 100, "max_revivals", f"must be in [0, 100], got {self.max_revivals}")
         _check(0 <= self.ik_max_starts <= 10000, "ik_max_starts", f"must be in [0, 10000] (0: planning.ik.max_starts), got {self.ik_max_starts}")

@@ -244,6 +244,7 @@ mission:
   lift_height: 0.10                # [m]
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the joint limits while holding an object (lift, to the bin)
   carry_max_tilt_deg: 35.0         # [deg] a joint path to the bin keeps the tool within this of pointing down (or of its tilt after the lift): a swing flings a held object
+  carry_via_x: 0.30                # [m] a straight line to the bin that passes too near the body: out along y at x >= this first, then in to the bin
   push_speed: 0.5                  # fraction of the joint limits for push strokes
   gripper_preopen_margin: 0.003    # [m] fingers open this much wider than the proposal (which has the collision-tested margins), up to the 50 mm maximum: slack for perception error
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)

@@ -86,6 +86,12 @@ class AttachedObject:
         local = (np.asarray(points, float) - T[:3, 3]) @ T[:3, :3]
         return np.all(np.abs(local) <= np.asarray(self.half_extents, float) + margin, axis=1)
 
+    def lowest_z(self, T_world_tcp: np.ndarray) -> float:
+        """World z [m] of the box's lowest corner, the tool at ``T_world_tcp``."""
+        T = np.asarray(T_world_tcp, float) @ np.asarray(self.T_tcp_object, float)
+        reach = np.abs(T[2, :3]) @ np.asarray(self.half_extents, float)  # the lowest corner's depth below the centre
+        return float(T[2, 3] - reach)
+
 
 def _region_key(allow: AllowedRegion | None):
     if allow is None:

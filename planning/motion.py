@@ -404,8 +404,8 @@ class MotionPlanner:
             until = cfg.planning.collision.allow_distance
             checker_at = lambda d: near if d <= until else transit  # noqa: E731 (a lift: departure allowed)
         why = check_line(q_start, W, dist, checker_at, cfg.planning.planner.resolution)
-        if why:
-            return _fail(PlanStatus.LINE_FAILED, "plan", f"stroke: {why}", {})
+        if why:  # the arm joints at the line's end (on the start's branch) are a goal for a free path
+            return _fail(PlanStatus.LINE_FAILED, "plan", f"stroke: {why}", {}, q_goal=W[-1].copy(), T_world_tcp=T1)
         return W, T1
 
     def _time(self, request, waypoints, world, transit, q_start, T_goal):

@@ -190,6 +190,9 @@ def test_push_stroke_may_touch_only_the_band_it_sweeps(cfg, planner, home, robot
     block = T[:3, 3] + [0.06, 0.0, 0.0] + g - [0.0, 0.0, T[2, 3]]  # an object in the stroke's way
     blocked = planner.plan(PlanRequest(arm, q0, stroke=stroke, cloud=block))
     assert blocked.status is PlanStatus.LINE_FAILED and "collision" in blocked.reason
+    # The line the arm could follow but not sweep free: its end joints (on the start's branch) come back.
+    p_blocked = robot_model.fk(robot_model.compose({arm: blocked.q_goal}, home), "tcp_r")[:3, 3]
+    np.testing.assert_allclose(p_blocked, T[:3, 3] + stroke, atol=1e-3)
     band = AllowedRegion(T[:3, 3], 0.07, end=T[:3, 3] + stroke)
     push = planner.plan(PlanRequest(arm, q0, stroke=stroke, cloud=block, allow=band))
     assert push.success, push.reason
@@ -232,3 +235,6 @@ def test_attached_box_contains_the_points_it_overlaps():
     pts = np.array([[0.3, 0.1, 0.17], [0.3, 0.119, 0.17], [0.319, 0.1, 0.17], [0.3, 0.1, 0.145], [0.3, 0.1, 0.205]])
     assert held.contains(pts, T_world_tcp).tolist() == [True, True, False, True, False]
     assert held.contains(pts, T_world_tcp, margin=0.01).tolist() == [True, True, True, True, True]
+    assert held.lowest_z(T_world_tcp) == pytest.approx(0.14)
+    # Tool z horizontal (turned 90 deg about world x): the box's 1 cm half extent (tool y) hangs down.
+    assert held.lowest_z(T_from_xyz_rpy([0.3, 0.1, 0.2], [np.pi / 2, 0, 0])) == pytest.approx(0.19)
