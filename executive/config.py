@@ -1121,6 +1121,7 @@ class SuctionProposalConfig:
     ring_search_radius: float  # [m] a ring point's ray takes surface points this close to it
     ring_max_depth: float  # [m] surface farther than this along the ray from the ring plane is a gap
     ring_max_warp: float  # [m] a rim bent out of plane by more than this leaks (the cup lip's conformance)
+    ring_max_bump: float  # [m] a rim point farther than this from the fitted plane is a ridge under the lip: it leaks
     interior_ring: bool  # also require the surface under a ring at half the cup radius (no holes inside)
     normal_std_b: float  # [1/rad] Normal-STD baseline: score = exp(-normal_std_b * angular std of normals)
     threshold: float  # [-] the paper's u: points scoring above it are positive (proposals, labels)
@@ -1138,6 +1139,7 @@ class SuctionProposalConfig:
         _check(0.0 <= self.b <= 1e5, "b", f"must be in [0, 1e5] 1/m, got {self.b}")
         _check(0.0005 <= self.ring_search_radius <= 0.02, "ring_search_radius", f"must be in [0.0005, 0.02] m, got {self.ring_search_radius}")
         _check(0.001 <= self.ring_max_depth <= 0.05, "ring_max_depth", f"must be in [0.001, 0.05] m, got {self.ring_max_depth}")
+        _check(0.0001 <= self.ring_max_bump <= 0.05, "ring_max_bump", f"must be in [0.0001, 0.05] m, got {self.ring_max_bump}")
         _check(0.0001 <= self.ring_max_warp <= 0.05, "ring_max_warp", f"must be in [0.0001, 0.05] m, got {self.ring_max_warp}")
         _check(0.0 <= self.normal_std_b <= 1000.0, "normal_std_b", f"must be in [0, 1000] 1/rad, got {self.normal_std_b}")
         _check(0.0 <= self.threshold < 1.0, "threshold", f"must be in [0, 1), got {self.threshold}")

@@ -201,6 +201,7 @@ proposals:
     ring_search_radius: 0.004      # [m] ~0.7x the cloud spacing
     ring_max_depth: 0.004          # [m] a rim point farther from the ring plane leaks (the bellows lip reaches 4 mm: robot control.suction.seal_gap_m)
     ring_max_warp: 0.0005          # [m] a rim bent out of plane by more than this leaks (robot control.suction.flatness_m): the side of a can or lying bottle (r 17-24 mm bends a 10 mm rim 1-1.5 mm)
+    ring_max_bump: 0.0015          # [m] a rim point farther than this from the fitted plane is a ridge under the lip (a 3 mm wire across a box): it leaks; 3x the sensor's 0.5 mm noise
     interior_ring: true
     normal_std_b: 5.0              # [1/rad]
     threshold: 0.3                 # the paper's u

@@ -14,7 +14,8 @@ the same object within ``ring_max_depth`` of the ring plane is a gap (the rim ha
 hole or a neighbour) and the seal score is 0; with ``interior_ring`` a ring at ``r / 2`` must also
 meet the surface (a hole under the cup leaks). A rim the surface bends out of plane by more than
 ``ring_max_warp`` (a saddle fitted to the rings, :func:`ring_warp`: the side of a can or a lying
-bottle) leaks too: the score is 0. The projection reads the organized XYZ image when
+bottle) leaks too, and so does a rim with a point farther than ``ring_max_bump`` from the fitted
+plane (a ridge under the lip: a wire lying across the object): the score is 0. The projection reads the organized XYZ image when
 there is one (camera resolution); on a bare cloud it takes the mean depth of the points within
 ``ring_search_radius`` (at least twice the mean point spacing) of each ray.
 
@@ -80,7 +81,9 @@ class SealResult:
     interior met the surface), ``sigma`` [m] plane-fit RMS, ``cos`` = cos(M, M1), ``warp`` [m] the
     rim's saddle deviation from a plane (inf where incomplete), ``rim_depth`` [m] how far beyond the
     contact point along the approach the rim meets the surface on average (> 0 on a convex surface,
-    where the lip touches below the crown; 0 where incomplete)."""
+    where the lip touches below the crown; 0 where incomplete), ``bump`` [m] the largest distance of
+    a rim point from the fitted plane (a ridge or a step under the lip: a wire lying on the object;
+    inf where incomplete)."""
 
     score: np.ndarray
     complete: np.ndarray
@@ -88,6 +91,7 @@ class SealResult:
     cos: np.ndarray
     warp: np.ndarray
     rim_depth: np.ndarray
+    bump: np.ndarray
 
 
 def ring_warp(contacts: np.ndarray, centres: np.ndarray, approach: np.ndarray, radius: float) -> np.ndarray:
@@ -246,9 +250,11 @@ def seal_scores(projector, centres: np.ndarray, approach: np.ndarray, centre_lab
     residual = np.einsum("mnd,md->mn", d, plane_n)
     sigma = np.sqrt(np.mean(residual**2, axis=1))
     cos = np.clip(-np.sum(plane_n * approach, axis=1), 0.0, 1.0)  # M = -plane_n
-    score = np.where(complete & (warp <= cfg.ring_max_warp), np.exp(-cfg.b * sigma) * cos, 0.0)
+    bump = np.where(complete, np.max(np.abs(residual), axis=1), np.inf)
+    sealed = complete & (warp <= cfg.ring_max_warp) & (bump <= cfg.ring_max_bump)
+    score = np.where(sealed, np.exp(-cfg.b * sigma) * cos, 0.0)
     rim_depth = np.where(complete, np.einsum("mnd,md->m", contacts - centres[:, None, :], approach) / contacts.shape[1], 0.0)
-    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp, rim_depth)
+    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp, rim_depth, bump)
 
 
 def normal_std_scores(

@@ -147,6 +147,26 @@ def test_rim_warp_on_a_noisy_plane_stays_below_the_limit(scfg, rng):
     assert np.median(warps) < 0.4 * scfg.ring_max_warp
 
 
+def test_a_wire_lying_under_the_rim_breaks_the_seal(scfg, rng):
+    """A 3 mm wire (a paper clip) across a flat top, under the rim: the ring is complete and nearly
+    planar by its RMS, but two rim points stand ~3 mm proud, beyond ring_max_bump: no seal. The same
+    patch with the sensor's 0.5 mm noise and no wire keeps its seal."""
+    r_wire, x_wire = 0.0015, 0.007  # the wire runs along y, crossing the 10 mm ring twice
+    pts = grid()
+    on = np.abs(pts[:, 0] - x_wire) < r_wire
+    pts[on, 2] += r_wire + np.sqrt(r_wire**2 - (pts[on, 0] - x_wire) ** 2)  # its top half, seen from above
+    wired = seal_at(pts, [0, 0, 0.02], DOWN, scfg)
+    assert wired.complete[0] and wired.warp[0] <= scfg.ring_max_warp
+    assert wired.bump[0] > scfg.ring_max_bump  # the cloud projector averages each ray over 1.5 mm: under 3 mm
+    assert wired.score[0] == 0.0
+    flat = grid(step=0.0014)
+    bumps = []
+    for _ in range(20):
+        noisy = flat + np.column_stack([np.zeros((len(flat), 2)), rng.normal(0.0, 0.0005, len(flat))])
+        bumps.append(seal_at(noisy, [0, 0, 0.02], DOWN, scfg).bump[0])
+    assert np.median(bumps) < 0.5 * scfg.ring_max_bump
+
+
 def test_seal_cosine_term_is_the_angle_to_the_fitted_plane(scfg):
     tilt = np.radians(20.0)
     approach = np.array([np.sin(tilt), 0.0, -np.cos(tilt)])
