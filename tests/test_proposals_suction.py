@@ -137,14 +137,16 @@ def test_rim_on_a_sphere_is_planar_and_below_the_crown(scfg):
     assert seal_at(grid(), [0, 0, 0.02], DOWN, scfg).rim_depth[0] == pytest.approx(0.0, abs=1e-9)
 
 
+def noisy_flat_seals(scfg, rng, n=20):
+    """Seal results at the centre of a flat patch with the sensor's 0.5 mm depth noise, n draws."""
+    pts = grid(step=0.0014)
+    return [seal_at(pts + np.column_stack([np.zeros((len(pts), 2)), rng.normal(0.0, 0.0005, len(pts))]), [0, 0, 0.02], DOWN, scfg)
+            for _ in range(n)]
+
+
 def test_rim_warp_on_a_noisy_plane_stays_below_the_limit(scfg, rng):
     """The sensor's 0.5 mm depth noise: the fitted saddle of a flat patch stays well under ring_max_warp."""
-    pts = grid(step=0.0014)
-    warps = []
-    for _ in range(20):
-        noisy = pts + np.column_stack([np.zeros((len(pts), 2)), rng.normal(0.0, 0.0005, len(pts))])
-        warps.append(seal_at(noisy, [0, 0, 0.02], DOWN, scfg).warp[0])
-    assert np.median(warps) < 0.4 * scfg.ring_max_warp
+    assert np.median([r.warp[0] for r in noisy_flat_seals(scfg, rng)]) < 0.4 * scfg.ring_max_warp
 
 
 def test_a_wire_lying_under_the_rim_breaks_the_seal(scfg, rng):
@@ -159,12 +161,9 @@ def test_a_wire_lying_under_the_rim_breaks_the_seal(scfg, rng):
     assert wired.complete[0] and wired.warp[0] <= scfg.ring_max_warp
     assert wired.bump[0] > scfg.ring_max_bump  # the cloud projector averages each ray over 1.5 mm: under 3 mm
     assert wired.score[0] == 0.0
-    flat = grid(step=0.0014)
-    bumps = []
-    for _ in range(20):
-        noisy = flat + np.column_stack([np.zeros((len(flat), 2)), rng.normal(0.0, 0.0005, len(flat))])
-        bumps.append(seal_at(noisy, [0, 0, 0.02], DOWN, scfg).bump[0])
-    assert np.median(bumps) < 0.5 * scfg.ring_max_bump
+    seals = noisy_flat_seals(scfg, rng)
+    assert np.median([r.bump[0] for r in seals]) < 0.5 * scfg.ring_max_bump
+    assert np.mean([r.score[0] > 0.0 for r in seals]) >= 0.9
 
 
 def test_seal_cosine_term_is_the_angle_to_the_fitted_plane(scfg):
