@@ -15,9 +15,9 @@ hole or a neighbour) and the seal score is 0; with ``interior_ring`` a ring at `
 meet the surface (a hole under the cup leaks). A rim the surface bends out of plane by more than
 ``ring_max_warp`` (a saddle fitted to the rings, :func:`ring_warp`: the side of a can or a lying
 bottle) leaks too, and so does a rim with a point farther than ``ring_max_bump`` from the fitted
-plane (a ridge under the lip: a wire lying across the object): the score is 0. The projection reads the organized XYZ image when
-there is one (camera resolution); on a bare cloud it takes the mean depth of the points within
-``ring_search_radius`` (at least twice the mean point spacing) of each ray.
+plane (a ridge under the lip: a wire lying across the object): the score is 0. The projection reads
+the organized XYZ image when there is one (camera resolution); on a bare cloud it takes the mean
+depth of the points within ``ring_search_radius`` (at least twice the mean point spacing) of each ray.
 
 Normal-STD baseline: ``exp(-normal_std_b * s)`` with ``s`` the RMS angle [rad] between the normals
 within the cup radius and their mean (no ring, no gaps).
@@ -77,7 +77,7 @@ class SuctionProposals:
 
 @dataclass(frozen=True)
 class SealResult:
-    """Per candidate: ``score`` S (0 where the ring is incomplete or warped), ``complete`` (ring and
+    """Per candidate: ``score`` S (0 where the ring is incomplete, warped or bumped), ``complete`` (ring and
     interior met the surface), ``sigma`` [m] plane-fit RMS, ``cos`` = cos(M, M1), ``warp`` [m] the
     rim's saddle deviation from a plane (inf where incomplete), ``rim_depth`` [m] how far beyond the
     contact point along the approach the rim meets the surface on average (> 0 on a convex surface,

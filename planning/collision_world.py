@@ -490,11 +490,14 @@ class UprightChecker(ArmChecker):
         self._min_down = float(np.cos(self.max_tilt_rad))
         self.checks = 0
 
+    def _down(self, q_full: np.ndarray) -> float:
+        """cos of the angle between the tool z axis and straight down at ``q_full``."""
+        pin.forwardKinematics(self.model, self.data, np.asarray(q_full, float))
+        return float(-pin.updateFramePlacement(self.model, self.data, self._tcp).rotation[2, 2])
+
     def tilt_rad(self, q_full: np.ndarray) -> float:
         """Angle [rad] between the tool z axis and straight down at ``q_full``."""
-        pin.forwardKinematics(self.model, self.data, np.asarray(q_full, float))
-        z = pin.updateFramePlacement(self.model, self.data, self._tcp).rotation[:, 2]
-        return float(np.arccos(np.clip(-z[2], -1.0, 1.0)))
+        return float(np.arccos(np.clip(self._down(q_full), -1.0, 1.0)))
 
     @property
     def n_pairs(self) -> int:
@@ -502,8 +505,7 @@ class UprightChecker(ArmChecker):
 
     def is_valid(self, q_full: np.ndarray) -> bool:
         self.checks += 1
-        pin.forwardKinematics(self.model, self.data, q_full)
-        if -pin.updateFramePlacement(self.model, self.data, self._tcp).rotation[2, 2] < self._min_down:
+        if self._down(q_full) < self._min_down:
             return False
         return self.inner.is_valid(q_full)
 
