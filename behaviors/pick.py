@@ -32,15 +32,6 @@ TILT_SLACK_RAD = 0.05
 CARRY_WALL_CLEARANCE = 0.01
 
 
-def carry_height(mission, action, T_world_tcp: np.ndarray) -> float:
-    """[m] TCP height of the carry to the bin: the release height, or higher when the held object's
-    box hangs so far below the tool (at ``T_world_tcp``) that it would sweep the bin's walls (a box
-    filled down to the table under a stacked object)."""
-    d = mission.cfg.world.dropoff
-    hang = float(T_world_tcp[2, 3]) - action.attached.lowest_z(T_world_tcp)
-    return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + mission.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
-
-
 def log_attempt(mission, action, success: bool, **fields) -> None:
     if action.logged:
         return
@@ -117,9 +108,7 @@ class Engage(ScriptLeaf):
 
 
 class Lift(ScriptLeaf):
-    """Lift straight up with the object (its own points are no obstacle, its box moves with the tool):
-    to the carry height in one line when it is higher than ``mission.lift_height`` (Place then
-    goes straight across), else that high."""
+    """Lift straight up with the object (its own points are no obstacle, its box moves with the tool)."""
 
     stage = "lift"
 
@@ -130,7 +119,6 @@ class Lift(ScriptLeaf):
         T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         near = AllowedRegion(T[:3, 3], 0.08)
         h = m.cfg.mission.lift_height
-        heights = list(dict.fromkeys([max(h, carry_height(m, a, T) - float(T[2, 3])), h, 0.6 * h]))
         # Most careful first: the perceived scene and the held object's box; then the object's
         # neighbourhood allowed; then the table only (a short vertical lift rarely hits anything the
         # stale cloud still shows where the object was).
@@ -138,7 +126,7 @@ class Lift(ScriptLeaf):
                  dict(cloud=None, attached=a.attached), dict(cloud=None, attached=None)]
         res = None
         for kw in tries:
-            for height in heights:
+            for height in (h, 0.6 * h):
                 res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
                                          speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **kw), "lift")
                 if res.success:
@@ -201,7 +189,7 @@ class Place(ScriptLeaf):
         # the arm stays on its branch): up to the carry height, then across to above the bin, straight
         # or (when the straight line passes too near the robot's body) out along y first at
         # ``mission.carry_via_x`` or farther from the body.
-        z_carry = carry_height(m, a, T_now)
+        z_carry = self._carry_height(T_now)
         lines, ends = self._carry_lines(q, T_now, z_carry, cloud, exclude, speed)
         if lines:
             return script(lines)
@@ -219,6 +207,15 @@ class Place(ScriptLeaf):
             if last.success:
                 return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _carry_height(self, T_now: np.ndarray) -> float:
+        """[m] TCP height of the carry: the release height, or higher when the held object's box hangs
+        so far below the tool that it would sweep the bin's walls (a box filled down to the table
+        under a stacked object)."""
+        m, a = self.mission, self.mission.action
+        d = m.cfg.world.dropoff
+        hang = float(T_now[2, 3]) - a.attached.lowest_z(T_now)
+        return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + m.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
 
     def _carry_lines(self, q: np.ndarray, T_now: np.ndarray, z_carry: float, cloud, exclude, speed: float) -> tuple[list | None, list]:
         """Trajectories along straight tool lines to above the bin (None when no line set is free), and the
