@@ -12,8 +12,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
-from behaviors.select import preopen_width
+from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.backends.outcome import read_pick
@@ -21,11 +20,6 @@ from robot.transforms import make_T, rpy_to_matrix
 
 #: [s] vacuum build-up after the valve opens
 SUCTION_SETTLE_S = 0.1
-#: [m] the fingers are open (to the grasp's pre-opening) before the tool comes this much nearer than
-#: the approach line's start to the grasp
-FINGER_READY_DISTANCE = 0.03
-#: [s] added to the fingers' travel time (their stall detection, a command's start)
-FINGER_SLACK_S = 0.1
 #: [rad] a carry's tilt limit is at least the tool's tilt after the lift plus this
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
@@ -45,36 +39,19 @@ def log_attempt(mission, action, success: bool, **fields) -> None:
 
 
 class Approach(ScriptLeaf):
-    """Follow the planned approach; with the gripper, the fingers open a little wider than the grasp
-    on the way (before it, when they could not be open in time)."""
+    """Open the fingers a little wider than the grasp (gripper), then follow the planned approach."""
 
     stage = "approach"
 
     def compute(self) -> Script:
         m, a = self.mission, self.mission.action
-        move = Move([a.approach], label="approach")
-        if a.kind != "grasp":
-            return Script([move])
-        width = preopen_width(m, a.arm, a.width)
-        open_ = ToolCommand(a.arm, lambda: m.backend.open_gripper(a.arm, width), label="open", timeout_s=2.0)
-        speed = 2.0 * m.tools[a.arm].finger_velocity  # [m/s] of the gap
-        travel_s = abs(width - m.backend.tool(a.arm).finger_width_m) / speed if speed > 0 else np.inf
-        if travel_s + FINGER_SLACK_S <= self._time_to_near(m.q_full()):
-            return Script([Together([open_, move], label="open on the way")])
-        return Script([open_, move])
-
-    def _time_to_near(self, q: np.ndarray) -> float:
-        """[s] into the approach when the tool comes within the approach line plus
-        :data:`FINGER_READY_DISTANCE` of the grasp (the fingers must be open by then)."""
-        m, a = self.mission, self.mission.action
-        traj, frame, idx = a.approach, m.robot.tcp_frame(a.arm), m.robot.q_indices(a.arm)
-        reach = m.cfg.mission.approach_distance + FINGER_READY_DISTANCE
-        q = np.array(q, dtype=float)
-        for i in range(len(traj)):
-            q[idx] = traj.q[i]
-            if np.linalg.norm(m.robot.fk(q, frame)[:3, 3] - a.T_world_tcp[:3, 3]) <= reach:
-                return float(traj.t[i] - traj.t[0])
-        return 0.0
+        steps = []
+        if a.kind == "grasp":
+            spec = m.tools[a.arm]
+            width = min(spec.max_opening, a.width + m.cfg.mission.gripper_preopen_margin)
+            steps.append(ToolCommand(a.arm, lambda: m.backend.open_gripper(a.arm, width), label="open", timeout_s=2.0))
+        steps.append(Move([a.approach], label="approach"))
+        return Script(steps)
 
     def initialise(self) -> None:
         super().initialise()
@@ -172,12 +149,10 @@ class Place(ScriptLeaf):
         speed = getattr(m.cfg.mission.carry_speed, a.kind)
         release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
 
-        # The arm may leave ``release_wait_s`` after the release command: the object has fallen clear by
-        # then, and the fingers open the rest of the way while the mission goes on.
         def script(moves) -> Script:
             return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
                           + [Check(self._still_holding, label="over the bin"),
-                             ToolCommand(a.arm, release, label="release", timeout_s=0.0),
+                             ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                              Wait(m.cfg.mission.release_wait_s, label="drop")])
 
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))

@@ -1263,7 +1263,7 @@ class MissionConfig:
     push_retreat: float  # [m] lift after a push stroke
     retreat_height: float  # [m] lift after a failed attempt
     track_radius: float  # [m] an instance within this of a remembered object (xy) is that object
-    release_wait_s: float  # [s] from the release command over the bin until the arm may leave (the object falls clear)
+    release_wait_s: float  # [s] wait after releasing over the bin
     engage_timeout_s: float  # [s] longest wait for the tool to close / seal
     pictures: bool  # save a picture per perception step
     settle_interval_s: float  # [s] between the depth frames that must agree before a capture

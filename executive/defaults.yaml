@@ -262,7 +262,7 @@ mission:
   push_retreat: 0.06               # [m]
   retreat_height: 0.08             # [m]
   track_radius: 0.04               # [m]
-  release_wait_s: 0.3              # [s] from the release over the bin until the arm may leave (the fingers open on meanwhile)
+  release_wait_s: 0.3              # [s]
   engage_timeout_s: 2.5            # [s]
   pictures: true
   # Perceive waits until the scene is still: two ideal depth frames this far apart differ by more than
