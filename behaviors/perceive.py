@@ -9,10 +9,16 @@ from py_trees.common import Status
 
 from behaviors.base import JobLeaf, MissionLeaf, Move, Script, ScriptLeaf
 from planning.collision_world import AllowedRegion
-from planning.motion import PlanRequest
+from planning.motion import PlanRequest, PlanStatus
 
 #: [m] an arm whose TCP is lower than this first lifts straight up before going home
 SAFE_HEIGHT = 0.12
+#: A joint move out of a touch of the table: steps of the way to its goal [-], at most this far [-],
+#: this fast [-, of the joint limits]; the goal raises the tool this much [m] (or is home).
+ESCAPE_STEP = 0.02
+ESCAPE_MAX = 0.3
+ESCAPE_SPEED = 0.2
+ESCAPE_RISE = 0.05
 
 
 @dataclass
@@ -52,6 +58,15 @@ class Retract(ScriptLeaf):
                     q_arm_start = q.copy()
                     q_arm_start[m.robot.q_indices(arm)] = lift.trajectory.q[-1]
             home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], cloud=cloud, seed=m.seed), "retract")
+            if not home.success and home.status is PlanStatus.START_IN_COLLISION and not steps:
+                # Left touching the table (a motion stopped short, e.g. when a held object slipped) where
+                # no straight lift can follow: a short joint move toward home first gets it clear.
+                escape = self._escape(arm, q_arm_start, cloud)
+                if escape is not None:
+                    steps.append(escape)
+                    q_arm_start = q.copy()
+                    q_arm_start[m.robot.q_indices(arm)] = escape.q[-1]
+                    home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], cloud=cloud, seed=m.seed), "retract")
             if not home.success:  # the scene seen before the last motion may be stale: try the bare table
                 home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], seed=m.seed), "retract")
             if not home.success:
@@ -65,6 +80,44 @@ class Retract(ScriptLeaf):
             trajs = [t for t in trajs if t is not None]
             script.steps.append(Move(trajs, label="retract"))
         return script
+
+    def _escape(self, arm: str, q: np.ndarray, cloud):
+        """A slow joint move from ``q`` (full configuration) to the first configuration clear of
+        everything, toward home or toward an IK solution with the tool ``ESCAPE_RISE`` higher (whichever
+        gets the tool higher), when on the way only the table is touched; None when there is none."""
+        m = self.mission
+        idx = m.robot.q_indices(arm)
+        checker = m.planner.world(cloud, q).checker(arm)
+        if not all("table" in pair for pair in checker.collisions(q)):
+            return None  # touching something else than the table: not for a blind move
+        qa = q[idx]
+        goals = [m.home[arm]]
+        T = m.robot.fk(q, m.robot.tcp_frame(arm))
+        T_up = T.copy()
+        T_up[2, 3] += ESCAPE_RISE
+        up = m.planner.ik_solver(arm).solve(T_up, q, np.random.default_rng(m.seed), time_budget_s=0.05)
+        if up.success:
+            goals.append(np.asarray(up.q, float))
+        best = None  # (tool height [m], arm joints)
+        qt = q.copy()
+        for goal in goals:
+            for t in np.arange(ESCAPE_STEP, ESCAPE_MAX + 1e-9, ESCAPE_STEP):
+                qt[idx] = qa + t * (goal - qa)
+                if checker.is_valid(qt):
+                    z = float(m.robot.fk(qt, m.robot.tcp_frame(arm))[2, 3])
+                    if best is None or z > best[0]:
+                        best = (z, qt[idx].copy())
+                    break
+                if not all("table" in pair for pair in checker.collisions(qt)):
+                    break
+        if best is None:
+            return None
+        res = m.planner.retimer(arm, "ruckig", ESCAPE_SPEED).retime(np.vstack([qa, best[1]]))
+        if not res.success:
+            return None
+        m.log.emit("plan", ok=True, ms=0.0, reason="", stage="", arm=arm, purpose="retract-escape",
+                   duration_s=round(float(res.trajectory.duration), 3))
+        return res.trajectory
 
 
 class Perceive(MissionLeaf):

@@ -35,6 +35,8 @@ from executive.tracking import ObjectTracker
 STAGES = ("sensing", "proposals", "selection", "planning", "other")
 #: failed cycles in a row, without simulated time passing, after which a mission is stuck
 MAX_STALLED_TICKS = 20
+#: failed cycles in a row that end before perceiving (Retract failing) before a mission is stuck
+MAX_UNSEEN_FAILURES = 100
 #: [s] longest stretch of simulated time between two ticks of a free-running mission
 RUN_SLICE_S = 0.25
 #: Blackboard keys the mission shows (``pgs tick`` prints the ones that change).
@@ -324,14 +326,27 @@ class Mission:
     def run(self, max_ticks: int = 1_000_000) -> dict:
         """Tick until the mission is over; returns the summary. A tree that keeps failing without the
         world moving on (the same failure over and over) ends the mission as stuck."""
-        ticks = stalled = 0
+        ticks = stalled = unseen = 0
+        t_progress, seen = self.backend.time_s, self.tracker.step
         while not self.done and ticks < max_ticks:
-            t0 = self.backend.time_s
             status = self.tick()
             ticks += 1
-            stalled = stalled + 1 if status is py_trees.common.Status.FAILURE and self.backend.time_s == t0 else 0
+            # A failing leaf whose plan is a job fails every second tick (RUNNING while it plans): the
+            # failures count until sim time moves on, whatever the ticks in between returned. Every
+            # cycle perceives unless Retract fails: failures without a perception count too.
+            if self.backend.time_s != t_progress:
+                t_progress, stalled = self.backend.time_s, 0
+            elif status is py_trees.common.Status.FAILURE:
+                stalled += 1
+            if self.tracker.step != seen:
+                seen, unseen = self.tracker.step, 0
+            elif status is py_trees.common.Status.FAILURE:
+                unseen += 1
             if stalled >= MAX_STALLED_TICKS:
                 self.finish(f"stuck: {MAX_STALLED_TICKS} failed cycles in a row without progress "
+                            f"(last: {self.blackboard.get('/mission/last_failure')})")
+            elif unseen >= MAX_UNSEEN_FAILURES:
+                self.finish(f"stuck: {MAX_UNSEEN_FAILURES} failed cycles in a row without a perception "
                             f"(last: {self.blackboard.get('/mission/last_failure')})")
         if not self.done:
             self.finish(f"stopped after {ticks} ticks")

@@ -102,3 +102,52 @@ def test_tree_renders_without_a_robot(capsys, tmp_path):
     assert code == 0
     assert {p.name for p in tmp_path.iterdir()} == {"tree.dot", "tree.png", "tree.svg"}
     assert "SelectPush" not in (tmp_path / "tree.dot").read_text()  # no push branch without push
+
+
+def test_a_retract_that_always_fails_ends_the_mission_as_stuck(tmp_path, monkeypatch):
+    """A failing leaf whose plan is a job fails every second tick (RUNNING while it plans); a Retract
+    that can never plan, without sim time moving, must still end the mission (it used to tick forever)."""
+    from behaviors.base import Script
+    from behaviors.perceive import Retract
+
+    monkeypatch.setattr(Retract, "compute", lambda self: Script(failure=("retract", "right arm: start configuration in collision")))
+    assert main(["clear", "--scene", str(SCENE), "--backend", "kinematic", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["end_reason"].startswith("stuck: 20 failed cycles in a row without progress"), summary["end_reason"]
+    assert summary["removed"] == 0
+
+
+def test_retract_escapes_a_touch_of_the_table():
+    """An arm left with a fingertip on the table, where the straight lift is refused (its start is in
+    collision): Retract's escape is a joint move to a configuration clear of everything, the tool
+    higher than before, touching nothing but the table on the way."""
+    import numpy as np
+
+    from behaviors.perceive import Retract
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.ik import PinocchioIK
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm = "right"
+    q = m.q_full()
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.35, -0.15, 0.002])  # fingertips 2 mm over the table
+    ik = PinocchioIK(m.robot, arm).solve(T, q, np.random.default_rng(0))  # no collision test
+    assert ik.success
+    q[m.robot.q_indices(arm)] = ik.q
+    checker = m.planner.world(None, q).checker(arm)
+    assert not checker.is_valid(q) and all("table" in pair for pair in checker.collisions(q))
+    escape = Retract("Retract", m)._escape(arm, q, None)
+    assert escape is not None
+    q_end = q.copy()
+    q_end[m.robot.q_indices(arm)] = escape.q[-1]
+    assert checker.is_valid(q_end)
+    assert m.robot.fk(q_end, m.robot.tcp_frame(arm))[2, 3] > T[2, 3] + 0.005
+    for s in np.linspace(0.0, 1.0, 11):
+        qs = q.copy()
+        qs[m.robot.q_indices(arm)] = ik.q + s * (escape.q[-1] - ik.q)
+        assert all("table" in pair for pair in checker.collisions(qs))
+    m.close()
