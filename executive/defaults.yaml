@@ -117,8 +117,11 @@ scene:
   family_weights: {small_thin: 1.0, wide_flat: 1.0, porous: 0.8, medium: 1.0, heavy: 0.3}
   # Object centres lie within reach_radius of a shoulder (joint-1 axis, yumi.yaml). From
   # benchmarks/results/reach_analysis.json: the one-arm top-down bands end 0.49-0.54 m from the
-  # shoulder, the tilted-push strip 0.52-0.59 m; 0.55 m keeps every centre where some tool can act
-  # and leaves out the far corners.
+  # shoulder, the tilted-push strip 0.52-0.59 m; 0.55 m keeps every centre some tool reaches and
+  # leaves out the far corners. A centre beyond the top-down band can rarely be pushed inward (the
+  # push starts behind the object, farther out still): most objects a mission leaves lie there.
+  # 0.50 m (measured on twenty seeds) left fewer objects but made scenes more cluttered (CR 0.88 ->
+  # 0.90, SR 0.84 -> 0.81).
   shoulder_left_xy: [0.054, 0.0725]   # [m]
   shoulder_right_xy: [0.054, -0.0725] # [m]
   reach_radius: 0.55               # [m]
