@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,6 +87,7 @@ class Retract(ScriptLeaf):
         everything, toward home or toward an IK solution with the tool ``ESCAPE_RISE`` higher (whichever
         gets the tool higher), when on the way only the table is touched; None when there is none."""
         m = self.mission
+        t0 = time.perf_counter()
         idx = m.robot.q_indices(arm)
         checker = m.planner.world(cloud, q).checker(arm)
         if not all("table" in pair for pair in checker.collisions(q)):
@@ -115,7 +117,8 @@ class Retract(ScriptLeaf):
         res = m.planner.retimer(arm, "ruckig", ESCAPE_SPEED).retime(np.vstack([qa, best[1]]))
         if not res.success:
             return None
-        m.log.emit("plan", ok=True, ms=0.0, reason="", stage="", arm=arm, purpose="retract-escape",
+        m.log.emit("plan", ok=True, ms=round((time.perf_counter() - t0) * 1000.0, 2), reason="", stage="", arm=arm,
+                   purpose="retract-escape",
                    duration_s=round(float(res.trajectory.duration), 3))
         return res.trajectory
 
