@@ -44,10 +44,14 @@ class Retract(ScriptLeaf):
         cloud = m.perception.capture.cloud if m.perception is not None else None
         moves = []
         q = m.q_full()
+
+        def plan_home(arm, q_start, seen=True):
+            return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=cloud if seen else None, seed=m.seed), "retract")
+
         for arm in ("left", "right"):
             if m.at_home(arm) or not m.arm_in_view(arm):  # an arm outside the camera's view may stay
                 continue
-            q_arm_start = q.copy()
+            q_arm_start = q
             steps = []
             T = m.robot.fk(q, m.robot.tcp_frame(arm))
             if T[2, 3] < SAFE_HEIGHT:
@@ -56,20 +60,18 @@ class Retract(ScriptLeaf):
                                           allow=AllowedRegion(T[:3, 3], 0.08)), "retract-lift")
                 if lift.success:
                     steps.append(lift.trajectory)
-                    q_arm_start = q.copy()
-                    q_arm_start[m.robot.q_indices(arm)] = lift.trajectory.q[-1]
-            home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], cloud=cloud, seed=m.seed), "retract")
+                    q_arm_start = m.robot.compose({arm: lift.trajectory.q[-1]}, base=q)
+            home = plan_home(arm, q_arm_start)
             if not home.success and home.status is PlanStatus.START_IN_COLLISION and not steps:
                 # Left touching the table (a motion stopped short, e.g. when a held object slipped) where
                 # no straight lift can follow: a short joint move toward home first gets it clear.
                 escape = self._escape(arm, q_arm_start, cloud)
                 if escape is not None:
                     steps.append(escape)
-                    q_arm_start = q.copy()
-                    q_arm_start[m.robot.q_indices(arm)] = escape.q[-1]
-                    home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], cloud=cloud, seed=m.seed), "retract")
+                    q_arm_start = m.robot.compose({arm: escape.q[-1]}, base=q)
+                    home = plan_home(arm, q_arm_start)
             if not home.success:  # the scene seen before the last motion may be stale: try the bare table
-                home = m.plan(PlanRequest(arm, q_arm_start, q_goal=m.home[arm], seed=m.seed), "retract")
+                home = plan_home(arm, q_arm_start, seen=False)
             if not home.success:
                 return Script(failure=("retract", f"{arm} arm: {home.reason}"))
             steps.append(home.trajectory)
@@ -90,7 +92,11 @@ class Retract(ScriptLeaf):
         t0 = time.perf_counter()
         idx = m.robot.q_indices(arm)
         checker = m.planner.world(cloud, q).checker(arm)
-        if not all("table" in pair for pair in checker.collisions(q)):
+
+        def only_table(q_full) -> bool:
+            return all("table" in pair for pair in checker.collisions(q_full))
+
+        if not only_table(q):
             return None  # touching something else than the table: not for a blind move
         qa = q[idx]
         goals = [m.home[arm]]
@@ -110,7 +116,7 @@ class Retract(ScriptLeaf):
                     if best is None or z > best[0]:
                         best = (z, qt[idx].copy())
                     break
-                if not all("table" in pair for pair in checker.collisions(qt)):
+                if not only_table(qt):
                     break
         if best is None:
             return None
@@ -118,8 +124,7 @@ class Retract(ScriptLeaf):
         if not res.success:
             return None
         m.log.emit("plan", ok=True, ms=round((time.perf_counter() - t0) * 1000.0, 2), reason="", stage="", arm=arm,
-                   purpose="retract-escape",
-                   duration_s=round(float(res.trajectory.duration), 3))
+                   purpose="retract-escape", duration_s=round(float(res.trajectory.duration), 3))
         return res.trajectory
 
 
