@@ -5,7 +5,8 @@
 - :class:`JobLeaf`: ``compute()`` runs as the mission's compute job (never in ``update()``);
   ``finish(result)`` turns its result into a status.
 - :class:`ScriptLeaf`: a JobLeaf whose result is a :class:`Script` of robot steps (move, tool command,
-  wait) that ``update()`` advances without blocking while the backend moves the arms.
+  wait, or several of those at once) that ``update()`` advances without blocking while the backend
+  moves the arms.
 """
 
 from __future__ import annotations
@@ -105,6 +106,21 @@ class Check:
 
 
 @dataclass
+class Together:
+    """Start these steps (Move, ToolCommand, Wait) at the same moment; done when every one is done
+    (a tool that works while the arm moves: the fingers opening on the way to a grasp). A failing
+    Move fails the script; the other steps run on."""
+
+    steps: list
+    label: str = "together"
+
+    def __post_init__(self):
+        bad = [type(s).__name__ for s in self.steps if not isinstance(s, (Move, ToolCommand, Wait))]
+        if bad:
+            raise TypeError(f"Together runs Move, ToolCommand and Wait steps, not {', '.join(bad)}")
+
+
+@dataclass
 class Script:
     """Robot steps run in order; ``failure`` is (stage, reason) when planning the script failed."""
 
@@ -120,7 +136,8 @@ class ScriptRunner:
         self.mission, self.script = mission, script
         self.index = 0
         self._started = False
-        self._t_end = 0.0
+        self._t_end: dict[int, float] = {}  # [s] a ToolCommand's timeout / a Wait's end, by id(step)
+        self._finished: set[int] = set()  # steps of a Together that are done, by id(step)
         self._job = None  # a Planned step's planning job
         self._move = None  # a Planned step's trajectory
         self._checked = ""  # a Check step's verdict
@@ -133,9 +150,13 @@ class ScriptRunner:
                 b.start(traj)
         elif isinstance(step, ToolCommand):
             step.command()
-            self._t_end = b.time_s + step.timeout_s
+            self._t_end[id(step)] = b.time_s + step.timeout_s
         elif isinstance(step, Wait):
-            self._t_end = self.mission.wait_sim(step.seconds)
+            self._t_end[id(step)] = self.mission.wait_sim(step.seconds)
+        elif isinstance(step, Together):
+            self._finished.clear()
+            for sub in step.steps:
+                self._start(sub)
         elif isinstance(step, Planned):
             self._job = None
             self._move = None
@@ -154,7 +175,17 @@ class ScriptRunner:
                     return True, why
             return done, why
         if isinstance(step, ToolCommand):
-            return (not b.tool(step.arm).busy) or b.time_s >= self._t_end - 1e-9, ""
+            return (not b.tool(step.arm).busy) or b.time_s >= self._t_end[id(step)] - 1e-9, ""
+        if isinstance(step, Together):
+            for sub in step.steps:
+                if id(sub) in self._finished:
+                    continue
+                done, why = self._done(sub)
+                if why:
+                    return True, f"{sub.label}: {why}"
+                if done:
+                    self._finished.add(id(sub))
+            return len(self._finished) == len(step.steps), ""
         if isinstance(step, Check):
             return True, self._checked
         if isinstance(step, Planned):
@@ -173,7 +204,7 @@ class ScriptRunner:
             self._move = traj
             b.start(traj)
             return self._moved([traj])
-        return b.time_s >= self._t_end - 1e-9, ""
+        return b.time_s >= self._t_end[id(step)] - 1e-9, ""
 
     def _moved(self, trajectories) -> tuple[bool, str]:
         b = self.mission.backend

@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, ToolCommand, Wait
+from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
+from behaviors.select import preopen_width
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.backends.outcome import read_pick
@@ -20,6 +21,11 @@ from robot.transforms import make_T, rpy_to_matrix
 
 #: [s] vacuum build-up after the valve opens
 SUCTION_SETTLE_S = 0.1
+#: [m] the fingers are open (to the grasp's pre-opening) before the tool comes this much nearer than
+#: the approach line's start to the grasp
+FINGER_READY_DISTANCE = 0.03
+#: [s] added to the fingers' travel time (their stall detection, a command's start)
+FINGER_SLACK_S = 0.1
 #: [rad] a carry's tilt limit is at least the tool's tilt after the lift plus this
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
@@ -39,19 +45,41 @@ def log_attempt(mission, action, success: bool, **fields) -> None:
 
 
 class Approach(ScriptLeaf):
-    """Open the fingers a little wider than the grasp (gripper), then follow the planned approach."""
+    """Follow the planned approach; with the gripper, the fingers open a little wider than the grasp
+    on the way. They go there before the arm moves when they would have to close in (the approach
+    is checked with them at the grasp's opening, which they must never exceed) or could not be open
+    before the tool nears the grasp."""
 
     stage = "approach"
 
     def compute(self) -> Script:
         m, a = self.mission, self.mission.action
-        steps = []
-        if a.kind == "grasp":
-            spec = m.tools[a.arm]
-            width = min(spec.max_opening, a.width + m.cfg.mission.gripper_preopen_margin)
-            steps.append(ToolCommand(a.arm, lambda: m.backend.open_gripper(a.arm, width), label="open", timeout_s=2.0))
-        steps.append(Move([a.approach], label="approach"))
-        return Script(steps)
+        move = Move([a.approach], label="approach")
+        if a.kind != "grasp":
+            return Script([move])
+        width = preopen_width(m, a.arm, a.width)
+        open_ = ToolCommand(a.arm, lambda: m.backend.open_gripper(a.arm, width), label="open", timeout_s=2.0)
+        now = m.backend.tool(a.arm).finger_width_m
+        speed = 2.0 * m.tools[a.arm].finger_velocity  # [m/s] of the gap
+        travel_s = abs(width - now) / speed if speed > 0 else np.inf
+        # The approach was checked with the fingers at ``width``: on the way they may be narrower than that
+        # (opening), never wider (closing in first, where the arm is).
+        if width >= now and travel_s + FINGER_SLACK_S <= self._time_to_near(m.q_full()):
+            return Script([Together([open_, move], label="open on the way")])
+        return Script([open_, move])
+
+    def _time_to_near(self, q: np.ndarray) -> float:
+        """[s] into the approach when the tool comes within the approach line plus
+        :data:`FINGER_READY_DISTANCE` of the grasp (the fingers must be open by then)."""
+        m, a = self.mission, self.mission.action
+        traj, frame, idx = a.approach, m.robot.tcp_frame(a.arm), m.robot.q_indices(a.arm)
+        reach = m.cfg.mission.approach_distance + FINGER_READY_DISTANCE
+        q = np.array(q, dtype=float)
+        for i in range(len(traj)):
+            q[idx] = traj.q[i]
+            if np.linalg.norm(m.robot.fk(q, frame)[:3, 3] - a.T_world_tcp[:3, 3]) <= reach:
+                return float(traj.t[i] - traj.t[0])
+        return 0.0
 
     def initialise(self) -> None:
         super().initialise()
@@ -149,6 +177,9 @@ class Place(ScriptLeaf):
         speed = getattr(m.cfg.mission.carry_speed, a.kind)
         release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
 
+        if a.kind == "grasp":
+            release = self._finger_release(a.arm)
+
         def script(moves) -> Script:
             return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
                           + [Check(self._still_holding, label="over the bin"),
@@ -182,6 +213,18 @@ class Place(ScriptLeaf):
             if last.success:
                 return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _finger_release(self, arm: str):
+        """The gripper's release command: the fingers open ``mission.release_opening`` [m] wider than the
+        held object, not all the way. The object falls clear, and the fingers stay no wider than the
+        approach to the next grasp is checked with (it opens them on the way if that grasp is wider)."""
+        m = self.mission
+
+        def release() -> None:
+            width = m.backend.tool(arm).finger_width_m + m.cfg.mission.release_opening
+            m.backend.open_gripper(arm, min(m.tools[arm].max_opening, width))
+
+        return release
 
     def _carry_height(self, T_now: np.ndarray) -> float:
         """[m] TCP height of the carry: the release height, or higher when the held object's box hangs

@@ -27,6 +27,12 @@ MIN_HALF_EXTENT = 0.004
 FAILED_REACH_RADIUS = 0.03
 
 
+def preopen_width(mission, arm: str, width: float) -> float:
+    """[m] how far the fingers open on the way to a grasp ``width`` [m] wide: wider by
+    ``mission.gripper_preopen_margin`` (slack for perception error), at most fully open."""
+    return min(mission.tools[arm].max_opening, width + mission.cfg.mission.gripper_preopen_margin)
+
+
 @dataclass
 class PickAction:
     """A planned grasp or suction: ``kind`` grasp|suction by ``arm`` at ``T_world_tcp`` (the pose the
@@ -161,7 +167,10 @@ class SelectPrehensile(JobLeaf):
             if kind == "suction":
                 T[:3, 3] -= cfg.suction_standoff * T[:3, 2]
             inst = int(p.instance[i])
-            result = m.plan(PlanRequest(arm, q, target=T, approach=cfg.approach_distance, cloud=cloud, seed=m.seed + len(tried)),
+            # The fingers open to the grasp's pre-opening on the way (Approach): the approach is
+            # checked with them there.
+            q_plan = m.with_fingers(q, arm, preopen_width(m, arm, float(p.width[i]))) if kind == "grasp" else q
+            result = m.plan(PlanRequest(arm, q_plan, target=T, approach=cfg.approach_distance, cloud=cloud, seed=m.seed + len(tried)),
                             f"{kind}-approach")
             tried.append({"action": kind, "arm": arm, "score": round(score, 4), "object": inst, "ok": result.success,
                           "stage": result.stage, "reason": result.reason})

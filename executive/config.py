@@ -1263,7 +1263,8 @@ class MissionConfig:
     push_retreat: float  # [m] lift after a push stroke
     retreat_height: float  # [m] lift after a failed attempt
     track_radius: float  # [m] an instance within this of a remembered object (xy) is that object
-    release_wait_s: float  # [s] wait after releasing over the bin
+    release_opening: float  # [m] the gripper's release opens this much wider than the held object
+    release_wait_s: float  # [s] wait after releasing over the bin (the object falls clear)
     engage_timeout_s: float  # [s] longest wait for the tool to close / seal
     pictures: bool  # save a picture per perception step
     settle_interval_s: float  # [s] between the depth frames that must agree before a capture
@@ -1300,6 +1301,7 @@ class MissionConfig:
         _check(0.0005 <= self.settle_depth_change <= 0.1, "settle_depth_change", f"must be in [0.0005, 0.1] m, got {self.settle_depth_change}")
         _check(0 <= self.settle_max_pixels <= 100000, "settle_max_pixels", f"must be in [0, 100000], got {self.settle_max_pixels}")
         _check(1 <= self.settle_max_frames <= 100, "settle_max_frames", f"must be in [1, 100], got {self.settle_max_frames}")
+        _check(0.002 <= self.release_opening <= 0.05, "release_opening", f"must be in [0.002, 0.05] m, got {self.release_opening}")
         _check(0.0 <= self.release_wait_s <= 5.0, "release_wait_s", f"must be in [0, 5] s, got {self.release_wait_s}")
         _check(0.1 <= self.engage_timeout_s <= 10.0, "engage_timeout_s", f"must be in [0.1, 10] s, got {self.engage_timeout_s}")
         _check(all(len(p) == 2 and p[0] >= 1 and p[1] >= 1 for p in self.attempt_budgets), "attempt_budgets",

@@ -265,6 +265,7 @@ mission:
   push_retreat: 0.06               # [m]
   retreat_height: 0.08             # [m]
   track_radius: 0.04               # [m]
+  release_opening: 0.015          # [m] the gripper's release opens this much wider than the object (not all the way: the next approach opens the fingers on the way)
   release_wait_s: 0.3              # [s]
   engage_timeout_s: 2.5            # [s]
   pictures: true

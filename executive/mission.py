@@ -202,13 +202,19 @@ class Mission:
             lim = self.robot.limits(arm)
             arms[arm] = np.clip(self.backend.q(arm), lim.lower, lim.upper)
         q = self.robot.compose(arms)
-        model = self.robot.model
         for arm, tool in self.tools.items():
             if tool.kind == "gripper":
-                half = 0.5 * self.backend.tool(arm).finger_width_m
-                for name in tool.finger_joints:
-                    i = model.idx_qs[model.getJointId(name)]
-                    q[i] = min(max(half, model.lowerPositionLimit[i]), model.upperPositionLimit[i])  # shut fingers read -1 mm
+                q = self.with_fingers(q, arm, self.backend.tool(arm).finger_width_m)
+        return q
+
+    def with_fingers(self, q: np.ndarray, arm: str, width_m: float) -> np.ndarray:
+        """A copy of the full configuration ``q`` with ``arm``'s fingers ``width_m`` [m] apart (read at
+        their limits beyond them: shut fingers read -1 mm)."""
+        q = np.array(q, dtype=float)
+        model = self.robot.model
+        for name in self.tools[arm].finger_joints:
+            i = model.idx_qs[model.getJointId(name)]
+            q[i] = min(max(0.5 * width_m, model.lowerPositionLimit[i]), model.upperPositionLimit[i])
         return q
 
     def plan(self, request, purpose: str):

@@ -317,3 +317,30 @@ def test_control_config_is_validated_with_one_line(override, message):
     with pytest.raises(ConfigError) as e:
         load_config(overrides={"control": override})
     assert message in str(e.value) and "\n" not in str(e.value)
+
+
+def test_together_opens_the_fingers_while_the_arm_moves(cfg, motions):
+    """A Together step (the fingers opening on the way to a grasp) ends when the longer of its steps
+    does, not after their sum, and both reach their goal."""
+    from types import SimpleNamespace
+
+    from py_trees.common import Status
+
+    from behaviors.base import Move, Script, ScriptRunner, Together, ToolCommand
+
+    first, _ = motions
+    traj = next(t for t in first if t.arm == "right")  # the right arm carries the gripper
+    be = MujocoBackend(World.build(cfg), cfg)
+    be.close_gripper("right", 0.0)
+    assert be.run_until_idle(3.0) and be.tool("right").finger_width_m < 1e-3
+    width = 0.04
+    open_ = ToolCommand("right", lambda: be.open_gripper("right", width), label="open")
+    runner = ScriptRunner(SimpleNamespace(backend=be), Script([Together([open_, Move([traj], label="move")])]))
+    t0 = be.time_s
+    while runner.advance() is Status.RUNNING:
+        be.step()
+    elapsed = be.time_s - t0
+    travel = width / (2.0 * be.tool_spec("right", "gripper").finger_velocity)  # [s] 0.8 s at 25 mm/s a finger
+    assert be.motion("right").succeeded
+    assert be.tool("right").finger_width_m == pytest.approx(width, abs=1e-3)
+    assert max(traj.duration, travel) <= elapsed < traj.duration + travel - 0.2

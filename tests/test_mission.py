@@ -53,15 +53,75 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     assert list((kinematic_run / "perception").glob("proposals_*.png"))
 
 
-def test_short_mujoco_mission_clears_the_table(tmp_path):
-    assert main(["clear", "--scene", str(SCENE), "--backend", "mujoco", "--out", str(tmp_path)]) == 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
+@pytest.fixture(scope="module")
+def mujoco_run(tmp_path_factory):
+    """The three-object mission in MuJoCo, recording per grasp approach the fingers' widest gap while the
+    arm moved (ticks of the leaf while its motion runs), the width the approach was checked with, and whether they opened on the way; and the
+    gap of every gripper release (the held width and the commanded opening)."""
+    from behaviors.pick import Approach, Place
+    from behaviors.select import preopen_width
+
+    out = tmp_path_factory.mktemp("mujoco")
+    approaches, releases = [], []
+    approach_update, approach_compute, place_release = Approach.update, Approach.compute, Place._finger_release
+
+    def compute(self):
+        script = approach_compute(self)
+        a = self.mission.action
+        if a.kind == "grasp":
+            approaches.append({"checked": preopen_width(self.mission, a.arm, a.width), "widest": 0.0,
+                               "together": type(script.steps[0]).__name__ == "Together"})
+        return script
+
+    def update(self):
+        a = self.mission.action
+        if a.kind == "grasp" and approaches and self.mission.backend.motion(a.arm).busy:
+            rec = approaches[-1]
+            rec["widest"] = max(rec["widest"], self.mission.backend.tool(a.arm).finger_width_m)
+        return approach_update(self)
+
+    def finger_release(self, arm):
+        command = place_release(self, arm)
+        backend, max_opening = self.mission.backend, self.mission.tools[arm].max_opening
+
+        def recorded():
+            held = backend.tool(arm).finger_width_m
+            command()
+            releases.append((held, backend.tool(arm).commanded_width_m, max_opening))
+
+        return recorded
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Approach, "compute", compute)
+        mp.setattr(Approach, "update", update)
+        mp.setattr(Place, "_finger_release", finger_release)
+        assert main(["clear", "--scene", str(SCENE), "--backend", "mujoco", "--out", str(out)]) == 0
+    return out, approaches, releases
+
+
+def test_short_mujoco_mission_clears_the_table(mujoco_run):
+    out = mujoco_run[0]
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["removed"] == 3, summary
     assert summary["success_rate"] >= 0.75
     assert summary["wall_time_s"] < summary["sim_time_s"] + summary["compute_time_s"]
-    held = [e["object"] for e in read_events(tmp_path / "mission.jsonl") if e["event"] == "attempt" and e["success"]]
+    held = [e["object"] for e in read_events(out / "mission.jsonl") if e["event"] == "attempt" and e["success"]]
     assert set(held) == {"cube", "flat_box", "dowel"}
 
+
+def test_fingers_are_never_wider_on_an_approach_than_it_was_checked_with(mujoco_run):
+    """The release opens the fingers only a little wider than the held object; the next grasp's
+    approach opens them on the way when that grasp is wider (the approach is checked with the fingers
+    at the grasp's pre-opening, so on the way they may be narrower than that, never wider)."""
+    from executive.config import load_config
+
+    _, approaches, releases = mujoco_run
+    cfg = load_config()
+    assert releases and approaches
+    for held, commanded, max_opening in releases:
+        assert commanded == pytest.approx(min(max_opening, held + cfg.mission.release_opening), abs=1e-6)
+    for rec in approaches:
+        assert rec["widest"] <= rec["checked"] + cfg.control.gripper.width_tolerance_m, rec
 
 BAD = [
     (["clear", "--method", "shake"], "--method: 'shake' is not valid (valid: pgs, grasp-suction, grasp-only, suction-only)"),
@@ -150,4 +210,49 @@ def test_retract_escapes_a_touch_of_the_table():
         qs = q.copy()
         qs[m.robot.q_indices(arm)] = ik.q + s * (escape.q[-1] - ik.q)
         assert all("table" in pair for pair in checker.collisions(qs))
+    m.close()
+
+
+def test_fingers_open_on_the_way_only_outward_and_in_time():
+    """Approach opens the fingers while the arm moves when they open outward and can be open before
+    the tool nears the grasp; when they must close in (they would be wider than the approach was
+    checked with) or have too far to go, they move first, before the arm."""
+    import dataclasses
+
+    import numpy as np
+
+    from behaviors.base import Move, Together, ToolCommand
+    from behaviors.pick import Approach
+    from behaviors.select import PickAction
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, width = "right", 0.02
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.30, -0.30, 0.10])  # over an empty part of the table
+    plan = m.plan(PlanRequest(arm, m.q_full(), target=T, approach=cfg.mission.approach_distance, seed=0), "grasp-approach")
+    assert plan.success
+    action = PickAction("grasp", arm, T, width, 1.0, 0, None, plan.trajectory, None, np.zeros(0, int))
+    m.action = action
+
+    def script_with_fingers_at(w):
+        m.backend.open_gripper(arm, w)
+        assert m.backend.run_until_idle(3.0)
+        return Approach("Approach", m).compute().steps
+
+    rate = 2.0 * m.tools[arm].finger_velocity  # [m/s] of the gap
+    time_to_near = Approach("Approach", m)._time_to_near(m.q_full())
+    assert (0.023 - 0.01) / rate + 0.1 < time_to_near < 0.048 / rate  # the cases below fall either side
+    steps = script_with_fingers_at(0.01)  # opening by 13 mm
+    assert len(steps) == 1 and isinstance(steps[0], Together)
+    assert {type(s) for s in steps[0].steps} == {ToolCommand, Move}
+    steps = script_with_fingers_at(0.04)  # wider than the grasp's pre-opening: close in first
+    assert [type(s) for s in steps] == [ToolCommand, Move]
+    m.action = dataclasses.replace(action, width=0.045)  # opening by 48 mm: longer than the way there
+    steps = script_with_fingers_at(0.0)
+    assert [type(s) for s in steps] == [ToolCommand, Move]
     m.close()
