@@ -240,7 +240,6 @@ class Place(ScriptLeaf):
         arm joints over the bin where a line the arm could follow was blocked (goals for a free path)."""
         m, a = self.mission, self.mission.action
         x, y = getattr(m.cfg.world.dropoff, a.arm)
-        idx = m.robot.q_indices(a.arm)
         ends = []
 
         def line(q_from, stroke, purpose):
@@ -252,9 +251,7 @@ class Place(ScriptLeaf):
                 if res.q_goal is not None and purpose == "place" and np.allclose(res.T_world_tcp[:2, 3], (x, y), atol=1e-6):
                     ends.append(np.asarray(res.q_goal, float))
                 return False, q_from
-            q_to = q_from.copy()
-            q_to[idx] = res.trajectory.q[-1]
-            return res.trajectory, q_to
+            return res.trajectory, m.robot.compose({a.arm: res.trajectory.q[-1]}, q_from)
 
         up, q_up = line(q, np.array([0.0, 0.0, max(0.0, z_carry - T_now[2, 3])]), "place-up")
         if up is False:

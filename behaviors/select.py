@@ -259,8 +259,7 @@ class SelectPush(JobLeaf):
                               "reason": down.reason})
                 if not down.success:
                     break
-                q1 = q.copy()
-                q1[m.robot.q_indices(arm)] = down.trajectory.q[-1]
+                q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
                 push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),
                               "push-stroke")
                 if push.success:
@@ -268,8 +267,7 @@ class SelectPush(JobLeaf):
                 tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
             if down is None or not down.success or push is None or not push.success:
                 continue
-            q2 = q.copy()
-            q2[m.robot.q_indices(arm)] = push.trajectory.q[-1]
+            q2 = m.robot.compose({arm: push.trajectory.q[-1]}, q)
             up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud,
                                     allow=AllowedRegion(prop.T_end[:3, 3], 0.08), seed=m.seed), "push-retreat")
             trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
