@@ -73,9 +73,11 @@ _AXES = (1, 0)
 
 
 def _shift(a: np.ndarray, dr: int, dc: int, fill) -> np.ndarray:
-    """``out[r, c] = a[r + dr, c + dc]`` (``fill`` outside)."""
+    """``out[r, c] = a[r + dr, c + dc]`` (``fill`` outside; all ``fill`` for a shift of the whole image or more)."""
     out = np.full_like(a, fill)
     H, W = a.shape[:2]
+    if abs(dr) >= H or abs(dc) >= W:
+        return out
     out[max(-dr, 0):H + min(-dr, 0), max(-dc, 0):W + min(-dc, 0)] = a[max(dr, 0):H + min(dr, 0), max(dc, 0):W + min(dc, 0)]
     return out
 

@@ -190,3 +190,21 @@ def test_scorer_uses_depth_edges_by_default_and_euclidean_without_an_image(cfg):
         load_config(overrides={"proposals": {"segmentation": {"method": "watershed"}}})
     with pytest.raises(ConfigError, match="proposals.segmentation.depth_edges.concave_deg"):
         load_config(overrides={"proposals": {"segmentation": {"depth_edges": {"concave_deg": 0.0}}}})
+
+
+def test_a_few_pixels_in_a_crop_smaller_than_the_lever_are_segmented(cfg):
+    """A 2 x 4 crop around a five-pixel fragment (a mission saw one): the pair tests' lever (2 pixels
+    of 2.2 mm at this depth) is as long as the crop is high. The shifted images are all fill then,
+    and the segmentation labels exactly the object pixels (it used to raise on the slice shapes)."""
+    from perception.depth_edges import _shift, segment_image
+
+    a = np.arange(8).reshape(2, 4)
+    np.testing.assert_array_equal(_shift(a, 0, 1, -1), [[1, 2, 3, -1], [5, 6, 7, -1]])
+    assert (_shift(a, 3, 0, -1) == -1).all() and (_shift(a, 0, -4, -1) == -1).all()
+    T = make_T(np.diag([1.0, -1.0, -1.0]), [0.0, 0.0, 1.32])  # looking straight down from 1.32 m
+    K = np.array([[600.0, 0.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]])
+    rows, cols = np.mgrid[0:2, 0:4]
+    xyz = np.stack([cols * 0.0022, rows * 0.0022, np.full((2, 4), 0.025)], axis=-1).astype(np.float32)
+    obj = np.array([[False, False, True, False], [True, True, True, True]])
+    labels, _ = segment_image(xyz, obj, np.where(obj, 0.025, 0.0).astype(np.float32), T, K, cfg.proposals.segmentation.depth_edges)
+    assert ((labels >= 0) == obj).all()
