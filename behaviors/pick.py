@@ -21,6 +21,10 @@ from robot.transforms import make_T, rpy_to_matrix
 
 #: [s] vacuum build-up after the valve opens
 SUCTION_SETTLE_S = 0.1
+#: [0, 1] a vacuum reading at most this after engaging: none built
+NO_VACUUM = 0.01
+#: [m] the tool within this of its planned pose after the approach: it engaged where it was meant to
+ENGAGED_POSE_TOLERANCE = 0.003
 #: [m] the fingers are open (to the grasp's pre-opening) before the tool comes this much nearer than
 #: the approach line's start to the grasp
 FINGER_READY_DISTANCE = 0.03
@@ -105,7 +109,9 @@ class Engage(ScriptLeaf):
 
     def done(self, script) -> Status:
         m, a = self.mission, self.mission.action
-        a.engaged = read_pick(m.backend.tool(a.arm)).reason
+        tool = m.backend.tool(a.arm)
+        a.engaged = read_pick(tool).reason
+        a.engaged_vacuum = float(tool.vacuum)
         T = m.backend.T_world_tcp(a.arm)
         a.engaged_error_m = float(np.linalg.norm(T[:3, 3] - a.T_world_tcp[:3, 3]))
         self.feedback_message = a.engaged
@@ -373,6 +379,8 @@ class RecoverAttempt(ScriptLeaf):
             if a.tracked is not None:
                 a.tracked.failed_attempts += 1
                 a.tracked.failed_kinds[a.kind] = a.tracked.failed_kinds.get(a.kind, 0) + 1
+                if a.kind == "suction" and a.engaged and a.engaged_vacuum <= NO_VACUUM and a.engaged_error_m <= ENGAGED_POSE_TOLERANCE:
+                    a.tracked.unsealed += 1
                 if a.tracked.failed_attempts >= m.cfg.mission.max_failed_attempts_per_object:
                     m.tracker.give_up(a.tracked, "failures")
                     m.log.emit("give_up", instance=int(a.instance), centroid=a.tracked.xy.tolist(), pushes=a.tracked.pushes,

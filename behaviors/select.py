@@ -55,6 +55,7 @@ class PickAction:
     engaged: str = ""  # the tool sensors' reading after engaging
     lifted: str = ""  # the tool sensors' reading after the lift
     engaged_error_m: float = 0.0  # [m] measured TCP vs the planned pose after the approach
+    engaged_vacuum: float = 0.0  # [0, 1] the vacuum sensor after engaging (suction)
 
 
 @dataclass
@@ -133,6 +134,11 @@ class SelectPrehensile(JobLeaf):
             if len(p) == 0:
                 continue
             ok_obj = np.array([not tracked[int(i)].given_up if int(i) in tracked else False for i in p.instance])
+            if kind == "suction":
+                # A surface the cup never sealed on (no vacuum at all, the cup where it should be) this
+                # often is not for suction: grasp it, push it to the gripper, or give it up.
+                ok_obj &= np.array([int(i) not in tracked or tracked[int(i)].unsealed < m.cfg.mission.max_unsealed_suctions
+                                    for i in p.instance], dtype=bool)
             reach = m.reach.reachable(arm, p.T_world_tcp) if len(p) else np.zeros(0, bool)
             # Each tool's scores on its own scale: relative to its best proposal this step.
             best = float(np.max(p.score)) if len(p) else 1.0

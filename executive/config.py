@@ -1252,6 +1252,7 @@ class MissionConfig:
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
     height_preference: float  # ranking factor 1 + this x (object top height / 0.1 m)
     centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
+    max_unsealed_suctions: int  # suction attempts on an object in which no vacuum built (the cup at its pose), then no more suction on it
     max_failed_attempts_per_object: int  # failed attempts after which an object is given up
     max_candidates: int  # prehensile proposals tried with IK + a plan per selection
     max_unmapped_candidates: int  # then this many the reachability map calls out of reach
@@ -1284,6 +1285,7 @@ class MissionConfig:
         _check(0 <= self.max_revivals <= 100, "max_revivals", f"must be in [0, 100], got {self.max_revivals}")
         _check(0 <= self.ik_max_starts <= 10000, "ik_max_starts", f"must be in [0, 10000] (0: planning.ik.max_starts), got {self.ik_max_starts}")
         _check(0.1 <= self.ik_time_budget_ms <= 10000.0, "ik_time_budget_ms", f"must be in [0.1, 10000] ms, got {self.ik_time_budget_ms}")
+        _check(1 <= self.max_unsealed_suctions <= 10, "max_unsealed_suctions", f"must be in [1, 10], got {self.max_unsealed_suctions}")
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
         _check(0.0 <= self.height_preference <= 10.0, "height_preference", f"must be in [0, 10], got {self.height_preference}")

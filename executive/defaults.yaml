@@ -254,6 +254,7 @@ mission:
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
+  max_unsealed_suctions: 2         # suctions on an object in which no vacuum built at all (the cup where it should be), then no more suction on it (a porous or woven top)
   max_failed_attempts_per_object: 2
   max_unmapped_candidates: 3       # then this many the reachability map calls out of reach (exact IK decides)
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)

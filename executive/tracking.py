@@ -29,6 +29,9 @@ class TrackedObject:
     revived: int = 0  # times it was taken up again after being given up
     failed_attempts: int = 0
     failed_kinds: dict = field(default_factory=dict)  # grasp|suction -> failed attempts with that tool
+    #: suction attempts on it in which no vacuum built although the cup reached its pose: a surface that
+    #: does not seal (porous, woven). Kept when the object is taken up again.
+    unsealed: int = 0
     seen: int = 0  # perception step it was last matched
 
 

@@ -256,3 +256,32 @@ def test_fingers_open_on_the_way_only_outward_and_in_time():
     steps = script_with_fingers_at(0.0)
     assert [type(s) for s in steps] == [ToolCommand, Move]
     m.close()
+
+
+def test_no_more_suction_on_an_object_the_cup_never_sealed_on():
+    """An object on which suction attempts built no vacuum at all (the cup where it should be) is not
+    for suction any more, even after it is taken up again: the selection leaves its suctions out."""
+    from behaviors.select import SelectPrehensile
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0, method="suction-only")
+    while m.perception is None or m.proposals is None:
+        m.tick()
+    select = SelectPrehensile("SelectPrehensile", m)
+    limit = cfg.mission.max_unsealed_suctions
+    action, _, _ = select.compute()
+    assert action is not None and action.kind == "suction"
+    target = m.perception.tracked[action.instance]
+    target.unsealed = limit - 1
+    again, _, _ = select.compute()
+    assert again is not None and again.instance == action.instance  # once is not enough
+    target.unsealed = limit
+    other, _, _ = select.compute()
+    assert other is None or other.instance != action.instance
+    m.tracker.give_up(target, "failures")
+    m.tracker.revive()
+    assert not target.given_up and target.unsealed == limit
+    m.close()
