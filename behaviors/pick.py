@@ -181,10 +181,7 @@ class Place(ScriptLeaf):
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
         speed = getattr(m.cfg.mission.carry_speed, a.kind)
-        release = (lambda: m.backend.open_gripper(a.arm)) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
-
-        if a.kind == "grasp":
-            release = self._finger_release(a.arm)
+        release = self._finger_release(a.arm) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
 
         def script(moves) -> Script:
             return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]

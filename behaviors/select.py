@@ -133,12 +133,11 @@ class SelectPrehensile(JobLeaf):
             kind = "grasp" if tool.kind == "gripper" else "suction"
             if len(p) == 0:
                 continue
-            ok_obj = np.array([not tracked[int(i)].given_up if int(i) in tracked else False for i in p.instance])
-            if kind == "suction":
-                # A surface the cup never sealed on (no vacuum at all, the cup where it should be) this
-                # often is not for suction: grasp it, push it to the gripper, or give it up.
-                ok_obj &= np.array([int(i) not in tracked or tracked[int(i)].unsealed < m.cfg.mission.max_unsealed_suctions
-                                    for i in p.instance], dtype=bool)
+            # A surface the cup never sealed on (no vacuum at all, the cup where it should be) this often
+            # is not for suction: grasp it, push it to the gripper, or give it up.
+            max_unsealed = m.cfg.mission.max_unsealed_suctions if kind == "suction" else np.inf
+            ok_obj = np.array([int(i) in tracked and not tracked[int(i)].given_up and tracked[int(i)].unsealed < max_unsealed
+                               for i in p.instance], dtype=bool)
             reach = m.reach.reachable(arm, p.T_world_tcp) if len(p) else np.zeros(0, bool)
             # Each tool's scores on its own scale: relative to its best proposal this step.
             best = float(np.max(p.score)) if len(p) else 1.0
