@@ -69,7 +69,7 @@ planning:
     library_size: 100000           # random valid configurations per arm (IK seeds, map seeds)
     step: 0.04                     # [m] map grid step in x and y
     margin: 0.08                   # [m] map extends this far beyond the table edges
-    z_levels: [0.02, 0.06, 0.10, 0.15, 0.20]   # [m] TCP heights
+    z_levels: [0.005, 0.02, 0.035, 0.05, 0.08, 0.12, 0.20]   # [m] TCP heights: dense near the table, where pushes (0.004-0.01) and grasps (0.02-0.05) go and reach changes fast with height
     tilts_deg: [0.0, 30.0, 60.0]   # [deg] approach tilt from straight down
     azimuths: 8                    # per non-zero tilt
     yaw_bins: 4                    # gripper yaws over 180 deg

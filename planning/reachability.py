@@ -148,12 +148,15 @@ class ReachabilityMap:
         """(N,) bool: a pose is reachable when its nearest cell in x, y, approach direction and yaw is
         reachable at either of the two TCP heights around it (the height grid is coarse, and reach
         changes fast with height near the table): the map errs toward reachable, exact IK decides
-        (False outside the map)."""
+        (False outside the map). Below the lowest height only the lowest counts: near the edge of
+        reach the arm reaches farther the higher the tool, so the next height up would take a push
+        stroke on the table for reachable where IK finds it 4-9 cm short."""
         T = np.asarray(T_world_tcp, float).reshape(-1, 4, 4)
         inside, (ix, iy, iz, idir, iyaw) = self.cells(T)
         zs = self.grid.zs
-        z0 = np.clip(np.searchsorted(zs, T[:, 2, 3]) - 1, 0, len(zs) - 1)
-        z1 = np.clip(z0 + 1, 0, len(zs) - 1)
+        above = np.searchsorted(zs, T[:, 2, 3])  # the first height at or above the pose's
+        z1 = np.clip(above, 0, len(zs) - 1)
+        z0 = np.clip(above - 1, 0, len(zs) - 1)
         out = self.reachable_cells[ix, iy, z0, idir, iyaw] | self.reachable_cells[ix, iy, z1, idir, iyaw]
         return inside & out
 

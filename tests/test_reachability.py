@@ -65,8 +65,9 @@ def test_map_agrees_with_exact_ik_on_table_poses(coarse_cfg, robot_model, maps):
         exact = np.array([ik.solve(x, home, time_budget_s=0.02).success for x in T])
         assert 0.1 < exact.mean() < 0.9  # the table has both kinds of places for each arm
         # The map errs toward reachable (exact IK decides after it): it misses few reachable poses
-        # and still rules out most of the unreachable ones.
-        assert np.mean(predicted[exact]) >= 0.95
+        # and still rules out most of the unreachable ones. (These poses lie at the lower height, so
+        # only its cells count: the coarse 6 cm cells miss a few more than the shipped 4 cm ones.)
+        assert np.mean(predicted[exact]) >= 0.9
         assert np.mean(~predicted[~exact]) >= 0.5
         assert np.mean(predicted == exact) >= 0.75
         # Reachable cells carry a joint solution that is a good IK seed.
@@ -114,3 +115,51 @@ def test_map_is_cached_and_rebuilt_when_the_config_changes(robot_model, tmp_path
     changed = load_config(overrides={**small, "world": {"table": {"center": [0.40, 0.0]}}})
     ReachabilityMap.load_or_build(robot_model, changed, "right")
     assert len(list((tmp_path / "planning").glob("reach_right_*.npz"))) == 2
+
+
+def test_below_the_lowest_height_only_the_lowest_counts(coarse_cfg, maps):
+    # A cell reachable at the upper height (9 cm) but not at the lower (3 cm): a tool pose between the
+    # two is reachable (the map errs toward reachable), one below the lower is not (near the edge of
+    # reach the arm reaches farther the higher the tool, so the upper height would lie for it).
+    m = maps.maps["left"]
+    lower, upper = m.reachable_cells[:, :, 0], m.reachable_cells[:, :, 1]
+    ix, iy, idir, iyaw = (int(i[0]) for i in np.nonzero(upper & ~lower))
+    T = np.eye(4)
+    T[:3, :3] = direction_frames(m.grid.directions[idir:idir + 1])[0] @ T_from_xyz_rpy([0, 0, 0], [0, 0, m.grid.yaws[iyaw]])[:3, :3]
+    T[:3, 3] = [m.grid.xs[ix], m.grid.ys[iy], 0.06]
+    assert m.query(T[None])[0]
+    T[2, 3] = 0.01
+    assert not m.query(T[None])[0]
+    T[2, 3] = m.grid.zs[0]
+    assert not m.query(T[None])[0]
+
+
+def test_map_agrees_with_exact_ik_on_low_poses_at_the_edge_of_reach(cfg, robot_model):
+    # Push strokes run 4-10 mm above the table and grasps 2-5 cm, out where reach ends: the shipped
+    # map must not take many such poses for reachable that IK finds out of reach (a push it proposes
+    # there fails to plan, and the object is given up), nor miss many that IK reaches.
+    reach = Reachability.load_or_build(robot_model, cfg)
+    home = home_configuration(robot_model, cfg)
+    rng = np.random.default_rng(3)
+    predicted, exact = [], []
+    for arm, shoulder in (("left", np.array(cfg.scene.shoulder_left_xy)), ("right", np.array(cfg.scene.shoulder_right_xy))):
+        ik = make_ik_solver(cfg, robot_model, arm)
+        n = 0
+        while n < 50:
+            xy = np.array([rng.uniform(*cfg.world.table.x_range), rng.uniform(*cfg.world.table.y_range)])
+            r = np.linalg.norm(xy - shoulder)
+            if not 0.42 <= r <= 0.58:
+                continue
+            away = (xy - shoulder) / r
+            tilt = np.radians(rng.choice([0.0, 30.0]))  # straight down or tilted away from the shoulder, as pushes are
+            z_axis = np.array([np.sin(tilt) * away[0], np.sin(tilt) * away[1], -np.cos(tilt)])
+            T = np.eye(4)
+            T[:3, :3] = direction_frames(z_axis[None])[0] @ T_from_xyz_rpy([0, 0, 0], [0, 0, rng.uniform(-np.pi, np.pi)])[:3, :3]
+            T[:3, 3] = [*xy, rng.choice([0.004, 0.01, 0.02, 0.035])]
+            predicted.append(bool(reach.reachable(arm, T[None])[0]))
+            exact.append(ik.solve(T, home, time_budget_s=0.05).success)
+            n += 1
+    predicted, exact = np.array(predicted), np.array(exact)
+    assert 0.2 < exact.mean() < 0.8  # the band holds both kinds of poses
+    assert np.mean(exact[predicted]) >= 0.85  # few false positives (the query over two heights had ~45 % here)
+    assert np.mean(predicted[exact]) >= 0.85  # few reachable poses missed
