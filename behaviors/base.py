@@ -5,7 +5,7 @@
 - :class:`JobLeaf`: ``compute()`` runs as the mission's compute job (never in ``update()``);
   ``finish(result)`` turns its result into a status.
 - :class:`ScriptLeaf`: a JobLeaf whose result is a :class:`Script` of robot steps (move, tool command,
-  wait, or several of those at once) that ``update()`` advances without blocking while the backend
+  wait, let go, or several of those at once) that ``update()`` advances without blocking while the backend
   moves the arms.
 """
 
@@ -82,6 +82,17 @@ class ToolCommand:
 class Wait:
     seconds: float
     label: str = "wait"
+
+
+@dataclass
+class LetGo:
+    """``arm``'s tool has just let go of an object, which falls clear of it for ``seconds``: the script
+    goes on at once, but no later step starts a motion of ``arm`` before then (the next cycle perceives
+    meanwhile; the bins lie outside the camera's view)."""
+
+    arm: str
+    seconds: float
+    label: str = "let go"
 
 
 @dataclass
@@ -162,6 +173,26 @@ class ScriptRunner:
             self._move = None
         elif isinstance(step, Check):
             self._checked = step.test()
+        elif isinstance(step, LetGo):
+            self.mission.hold_arm(step.arm, step.seconds)
+
+    def _held(self, step) -> bool:
+        """Whether ``step`` would start a motion of an arm that must stay still for now (:class:`LetGo`);
+        the runner is asked to let that time pass."""
+        if isinstance(step, Move):
+            arms = [t.arm for t in step.trajectories]
+        elif isinstance(step, Together):
+            arms = [t.arm for sub in step.steps if isinstance(sub, Move) for t in sub.trajectories]
+        elif isinstance(step, Planned):
+            arms = [step.arm]
+        else:
+            return False
+        m = self.mission
+        until = max((m.arm_still_until[a] for a in arms), default=0.0)
+        if m.backend.time_s >= until - 1e-9:
+            return False
+        m.wait_sim(until - m.backend.time_s)
+        return True
 
     def _done(self, step) -> tuple[bool, str]:
         b = self.mission.backend
@@ -188,6 +219,8 @@ class ScriptRunner:
             return len(self._finished) == len(step.steps), ""
         if isinstance(step, Check):
             return True, self._checked
+        if isinstance(step, LetGo):
+            return True, ""
         if isinstance(step, Planned):
             if self._move is not None:
                 return self._moved([self._move])
@@ -220,6 +253,8 @@ class ScriptRunner:
         while self.index < len(steps):
             step = steps[self.index]
             if not self._started:
+                if self._held(step):
+                    return Status.RUNNING
                 self._start(step)
                 self._started = True
             done, why = self._done(step)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Check, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
+from behaviors.base import Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
 from behaviors.select import preopen_width
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
@@ -187,7 +187,7 @@ class Place(ScriptLeaf):
             return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
                           + [Check(self._still_holding, label="over the bin"),
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
-                             Wait(m.cfg.mission.release_wait_s, label="drop")])
+                             LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")])
 
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         exclude = self._stale_points(cloud, T_now)

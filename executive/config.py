@@ -1265,7 +1265,7 @@ class MissionConfig:
     retreat_height: float  # [m] lift after a failed attempt
     track_radius: float  # [m] an instance within this of a remembered object (xy) is that object
     release_opening: float  # [m] the gripper's release opens this much wider than the held object
-    release_wait_s: float  # [s] wait after releasing over the bin (the object falls clear)
+    release_wait_s: float  # [s] after a release over the bin the arm stays still this long (the object falls clear); the mission goes on
     engage_timeout_s: float  # [s] longest wait for the tool to close / seal
     pictures: bool  # save a picture per perception step
     settle_interval_s: float  # [s] between the depth frames that must agree before a capture

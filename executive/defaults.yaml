@@ -267,7 +267,7 @@ mission:
   retreat_height: 0.08             # [m]
   track_radius: 0.04               # [m]
   release_opening: 0.015          # [m] the gripper's release opens this much wider than the object (not all the way: the next approach opens the fingers on the way)
-  release_wait_s: 0.3              # [s]
+  release_wait_s: 0.3              # [s] after a release over the bin that arm stays still this long (the object falls clear); the next cycle perceives meanwhile
   engage_timeout_s: 2.5            # [s]
   pictures: true
   # Perceive waits until the scene is still: two ideal depth frames this far apart differ by more than

@@ -148,6 +148,8 @@ class Mission:
         self._pending_t0 = 0.0
         self._pending_stage = "other"
         self._wait_until = 0.0
+        # [s] sim time before which an arm starts no motion (its tool let go of an object still falling clear)
+        self.arm_still_until = {"left": 0.0, "right": 0.0}
         self._recorder = None
         self._view = None
         self._drop_q: dict[str, np.ndarray | None] = {}
@@ -193,6 +195,11 @@ class Mission:
         """Ask the runner to let ``duration_s`` [s] of simulated time pass; returns the time it ends [s]."""
         self._wait_until = max(self._wait_until, self.backend.time_s + duration_s)
         return self._wait_until
+
+    def hold_arm(self, arm: str, duration_s: float) -> None:
+        """Keep ``arm`` still for ``duration_s`` [s] of simulated time from now (scripts wait before
+        starting its next motion; everything else goes on)."""
+        self.arm_still_until[arm] = max(self.arm_still_until[arm], self.backend.time_s + duration_s)
 
     def q_full(self) -> np.ndarray:
         """The robot's full configuration now (Pinocchio order), fingers from the width sensor; joints a

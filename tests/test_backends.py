@@ -335,7 +335,8 @@ def test_together_opens_the_fingers_while_the_arm_moves(cfg, motions):
     assert be.run_until_idle(3.0) and be.tool("right").finger_width_m < 1e-3
     width = 0.04
     open_ = ToolCommand("right", lambda: be.open_gripper("right", width), label="open")
-    runner = ScriptRunner(SimpleNamespace(backend=be), Script([Together([open_, Move([traj], label="move")])]))
+    runner = ScriptRunner(SimpleNamespace(backend=be, arm_still_until={"left": 0.0, "right": 0.0}),
+                          Script([Together([open_, Move([traj], label="move")])]))
     t0 = be.time_s
     while runner.advance() is Status.RUNNING:
         be.step()
@@ -344,3 +345,43 @@ def test_together_opens_the_fingers_while_the_arm_moves(cfg, motions):
     assert be.motion("right").succeeded
     assert be.tool("right").finger_width_m == pytest.approx(width, abs=1e-3)
     assert max(traj.duration, travel) <= elapsed < traj.duration + travel - 0.2
+
+
+def test_an_arm_that_let_go_starts_its_next_motion_only_once_the_object_fell_clear(cfg, motions):
+    """After a LetGo step the script goes on at once, but the arm's next Move waits out the fall (the
+    runner is asked to let that sim time pass), and the other arm is not held."""
+    from py_trees.common import Status
+
+    from behaviors.base import LetGo, Move, Script, ScriptRunner
+
+    class Mission:  # the part of executive.mission.Mission a ScriptRunner uses
+        def __init__(self, backend):
+            self.backend, self.wait_until = backend, 0.0
+            self.arm_still_until = {"left": 0.0, "right": 0.0}
+
+        def wait_sim(self, duration_s):
+            self.wait_until = max(self.wait_until, self.backend.time_s + duration_s)
+            return self.wait_until
+
+        def hold_arm(self, arm, duration_s):
+            self.arm_still_until[arm] = max(self.arm_still_until[arm], self.backend.time_s + duration_s)
+
+    first, _ = motions
+    right = next(t for t in first if t.arm == "right")
+    left = next(t for t in first if t.arm == "left")
+    be = MujocoBackend(World.build(cfg), cfg)
+    m = Mission(be)
+    t0 = be.time_s
+    assert ScriptRunner(m, Script([LetGo("right", 0.3, label="drop")])).advance() is Status.SUCCESS
+    assert be.time_s == t0  # no time passed: the script went on
+    other = ScriptRunner(m, Script([Move([left], label="left moves")]))
+    assert other.advance() is Status.RUNNING and be.motion("left").busy  # the other arm starts at once
+    held = ScriptRunner(m, Script([Move([right], label="right moves")]))
+    started = None
+    while held.advance() is Status.RUNNING:
+        if started is None and be.motion("right").busy:
+            started = be.time_s
+        assert m.wait_until >= min(t0 + 0.3, be.time_s) - 1e-9  # the runner was asked to let the fall pass
+        be.step()
+    assert started is not None and started >= t0 + 0.3 - 1e-9
+    assert be.motion("right").succeeded
