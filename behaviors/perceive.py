@@ -130,14 +130,19 @@ class Retract(ScriptLeaf):
 
 class Perceive(MissionLeaf):
     """Wait until the scene is still (two depth frames ``settle_interval_s`` apart agree), capture the
-    depth sensor, segment the cloud into instances, match them to remembered objects."""
+    depth sensor, segment the cloud into instances, match them to remembered objects. When no sim time
+    has passed since the latest capture (the cycle moved nothing: its selection gave an object up),
+    the scene is the one captured then: that capture and its instances are matched again, at once."""
 
     def initialise(self) -> None:
+        m = self.mission
         self._last_depth = None
         self._frames = 0
         self._resume_at = None
-        self._future = self.mission.submit(self._frame, "sensing")
         self._capturing = False
+        # Sim time has not moved since the latest capture: the scene is the one captured then.
+        self._reuse = m.perception is not None and m.perceived_at_s == m.backend.time_s
+        self._future = None if self._reuse else m.submit(self._frame, "sensing")
 
     def _frame(self):
         return self.mission.sensor.render()[0]
@@ -155,6 +160,10 @@ class Perceive(MissionLeaf):
     def update(self) -> Status:
         m = self.mission
         cfg = m.cfg.mission
+        if self._reuse:
+            p = m.perception
+            tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in p.segmentation.instances})
+            return self.finish(Perception(p.capture, p.observation, p.segmentation, tracked), reused=True)
         if self._future is None:  # waiting for the scene to settle
             if m.backend.time_s < self._resume_at - 1e-9:
                 return Status.RUNNING
@@ -179,16 +188,21 @@ class Perceive(MissionLeaf):
         self._resume_at = m.wait_sim(cfg.settle_interval_s)
         return Status.RUNNING
 
-    def finish(self, perception: Perception) -> Status:
+    def finish(self, perception: Perception, reused: bool = False) -> Status:
         m = self.mission
         m.perception = perception
+        m.perception_reused = reused
+        if not reused:
+            m.perceived_at_s = m.backend.time_s
+            m.reusable_proposals = None
         m.proposals = m.action = m.push_action = None
         m.wanted = None
         m.out_of_reach = []
         left = sum(1 for o in perception.tracked.values() if not o.given_up)
         m.note(cycle=m.tracker.step, objects_left=left, action="", target="")
         m.log.emit("perceive", points=int(len(perception.capture.cloud)), instances=len(perception.segmentation.instances),
-                   active=left, given_up=sum(1 for o in perception.tracked.values() if o.given_up), frames=self._frames)
+                   active=left, given_up=sum(1 for o in perception.tracked.values() if o.given_up), frames=self._frames,
+                   **({"reused": True} if reused else {}))
         return Status.SUCCESS
 
 
@@ -218,13 +232,16 @@ class MissionOver(MissionLeaf):
 
 
 class Propose(JobLeaf):
-    """Grasp, suction and push proposals for the latest perception (only the method's actions)."""
+    """Grasp, suction and push proposals for the latest perception (only the method's actions); those
+    of the capture before when the perception took it up again (the same scene)."""
 
     job_stage = "proposals"
 
     def compute(self):
         m = self.mission
         p = m.perception
+        if m.perception_reused and m.reusable_proposals is not None:
+            return m.reusable_proposals  # the same capture: the same proposals (and no new picture)
         reachable = m.reach.reachable if m.method.push else None
         props = m.scorer.score(p.observation, reachable=reachable, rng=m.rng, segmentation=p.segmentation)
         path = m.picture_path("proposals")
@@ -236,6 +253,6 @@ class Propose(JobLeaf):
 
     def finish(self, props) -> Status:
         m = self.mission
-        m.proposals = props
+        m.proposals = m.reusable_proposals = props
         self.feedback_message = f"{len(props.grasps)} grasps, {len(props.suctions)} suctions, {len(props.pushes)} pushes"
         return Status.SUCCESS

@@ -285,3 +285,39 @@ def test_no_more_suction_on_an_object_the_cup_never_sealed_on():
     m.tracker.revive()
     assert not target.given_up and target.unsealed == limit
     m.close()
+
+
+def test_a_cycle_that_moved_nothing_takes_up_the_capture_before(tmp_path):
+    """Grasp only: the flat box (wider than the gripper) gets no grasp, so once the rest is picked it is
+    given up without the robot moving. The next perception step is that same scene: it takes up the
+    capture, instances and proposals before (no sim time, no new computation), and the mission still
+    ends when only the given-up box is left."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0, method="grasp-only", out_dir=tmp_path)
+    seen = []  # (capture, proposals, reused, perception step) of every perception step with its proposals
+
+    while not m.done:
+        m.tick()
+        if m.proposals is not None and (not seen or seen[-1][3] is not m.perception):
+            seen.append((m.perception.capture, m.proposals, m.perception_reused, m.perception))
+    summary = m.close()
+    assert summary["removed"] == 2 and summary["end_reason"].startswith("only given-up objects left")
+    events = read_events(tmp_path / "mission.jsonl")
+    perceive = [i for i, e in enumerate(events) if e["event"] == "perceive"]
+    reused = [i for i in perceive if events[i].get("reused")]
+    assert reused  # the give-ups moved nothing
+    for i in reused:
+        before = max(j for j in perceive if j < i)
+        between = {e["event"] for e in events[before + 1:i]}
+        assert events[i]["t_sim"] == events[before]["t_sim"] and events[i]["frames"] == 0
+        assert not between & {"attempt", "push", "place"}  # nothing moved in that cycle
+    for (cap0, props0, _, _), (cap1, props1, again, _) in zip(seen, seen[1:]):
+        assert (cap1 is cap0 and props1 is props0) == again
+    # A fresh capture follows every cycle that moved the robot.
+    fresh = [i for i in perceive if not events[i].get("reused")]
+    assert len(fresh) >= summary["attempts"]
+    assert summarize(events) == {k: summary[k] for k in summarize(events)}

@@ -106,7 +106,8 @@ def make_record(run, summary: dict, mission, setup_s: float, run_s: float, load:
 
     ``key``, ``repeat``, ``scene_seed``, ``base_seed``, ``scorer``, ``max_attempts``, ``config_digest``;
     ``budget`` (the attempt budget applied); ``actions`` (which of grasp / suction / push the method may
-    use); ``event_counts`` (events of ``mission.jsonl`` by kind, for per-call latencies);
+    use); ``event_counts`` (events of ``mission.jsonl`` by kind, for per-call latencies; a perception
+    that took up the capture before counts as ``perceive_reused``);
     ``plan_call_ms`` (:func:`plan_call_stats`, machine-dependent);
     ``setup_wall_s`` [s] (config, scene, world build and settling, planners, before the mission clock
     starts); ``run_wall_s`` [s] (all of it); ``real_time_factor`` (sim time / mission wall time);
@@ -116,7 +117,9 @@ def make_record(run, summary: dict, mission, setup_s: float, run_s: float, load:
     if summary["seed"] != run.seed or summary["objects"] != run.objects or summary["method"] != run.method:
         raise RuntimeError(f"summary of {run.key} does not match its run (seed {summary['seed']}, {summary['objects']} objects)")
     m = mission.method
-    counts = Counter(e["event"] for e in mission.log.events)
+    # Perception steps that took up the capture before (nothing had moved) are counted apart: they cost
+    # no sensing or proposals, and the per-call latencies are those of real captures.
+    counts = Counter("perceive_reused" if e.get("reused") else e["event"] for e in mission.log.events)
     record = {"key": run.key, **summary}
     record.update({
         "repeat": run.repeat,
