@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from py_trees.common import Status
@@ -25,12 +25,15 @@ ESCAPE_RISE = 0.05
 @dataclass
 class Perception:
     """One perception step: the sensor capture, the observation, its instances, and which tracked
-    object each instance is (instance id -> ``executive.tracking.TrackedObject``)."""
+    object each instance is (instance id -> ``executive.tracking.TrackedObject``); ``captured_at_s``
+    [s] the sim time of the capture; ``reused``: this step took up the capture of the one before."""
 
     capture: object
     observation: object
     segmentation: object
     tracked: dict
+    captured_at_s: float
+    reused: bool = False
 
 
 class Retract(ScriptLeaf):
@@ -141,7 +144,7 @@ class Perceive(MissionLeaf):
         self._resume_at = None
         self._capturing = False
         # Sim time has not moved since the latest capture: the scene is the one captured then.
-        self._reuse = m.perception is not None and m.perceived_at_s == m.backend.time_s
+        self._reuse = m.perception is not None and m.perception.captured_at_s == m.backend.time_s
         self._future = None if self._reuse else m.submit(self._frame, "sensing")
 
     def _frame(self):
@@ -155,7 +158,7 @@ class Perceive(MissionLeaf):
         obs = Observation.from_capture(capture)
         seg = m.scorer.segment(obs)
         tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg.instances})
-        return Perception(capture, obs, seg, tracked)
+        return Perception(capture, obs, seg, tracked, m.backend.time_s)
 
     def update(self) -> Status:
         m = self.mission
@@ -163,7 +166,7 @@ class Perceive(MissionLeaf):
         if self._reuse:
             p = m.perception
             tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in p.segmentation.instances})
-            return self.finish(Perception(p.capture, p.observation, p.segmentation, tracked), reused=True)
+            return self.finish(replace(p, tracked=tracked, reused=True))
         if self._future is None:  # waiting for the scene to settle
             if m.backend.time_s < self._resume_at - 1e-9:
                 return Status.RUNNING
@@ -188,21 +191,19 @@ class Perceive(MissionLeaf):
         self._resume_at = m.wait_sim(cfg.settle_interval_s)
         return Status.RUNNING
 
-    def finish(self, perception: Perception, reused: bool = False) -> Status:
+    def finish(self, perception: Perception) -> Status:
         m = self.mission
         m.perception = perception
-        m.perception_reused = reused
-        if not reused:
-            m.perceived_at_s = m.backend.time_s
-            m.reusable_proposals = None
-        m.proposals = m.action = m.push_action = None
+        if not perception.reused:  # the proposals of the capture before stay for a step that took it up
+            m.proposals = None
+        m.action = m.push_action = None
         m.wanted = None
         m.out_of_reach = []
         left = sum(1 for o in perception.tracked.values() if not o.given_up)
         m.note(cycle=m.tracker.step, objects_left=left, action="", target="")
         m.log.emit("perceive", points=int(len(perception.capture.cloud)), instances=len(perception.segmentation.instances),
                    active=left, given_up=sum(1 for o in perception.tracked.values() if o.given_up), frames=self._frames,
-                   **({"reused": True} if reused else {}))
+                   **({"reused": True} if perception.reused else {}))
         return Status.SUCCESS
 
 
@@ -240,8 +241,8 @@ class Propose(JobLeaf):
     def compute(self):
         m = self.mission
         p = m.perception
-        if m.perception_reused and m.reusable_proposals is not None:
-            return m.reusable_proposals  # the same capture: the same proposals (and no new picture)
+        if p.reused and m.proposals is not None:
+            return m.proposals  # the same capture: the same proposals (and no new picture)
         reachable = m.reach.reachable if m.method.push else None
         props = m.scorer.score(p.observation, reachable=reachable, rng=m.rng, segmentation=p.segmentation)
         path = m.picture_path("proposals")
@@ -253,6 +254,6 @@ class Propose(JobLeaf):
 
     def finish(self, props) -> Status:
         m = self.mission
-        m.proposals = m.reusable_proposals = props
+        m.proposals = props
         self.feedback_message = f"{len(props.grasps)} grasps, {len(props.suctions)} suctions, {len(props.pushes)} pushes"
         return Status.SUCCESS

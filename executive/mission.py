@@ -134,12 +134,6 @@ class Mission:
         # What the leaves of the current cycle pass on to each other (see behaviors/).
         self.perception = None  # behaviors.perceive.Perception of the latest step
         self.proposals = None  # perception.scorer.Proposals of the latest step
-        # Nothing moves while the robot is idle and no wait runs (the simulator is paused): a cycle that
-        # moved nothing (the selection found nothing and gave an object up) perceives the same scene.
-        # Its capture, instances and proposals are taken up again, not computed anew.
-        self.perceived_at_s: float | None = None  # [s] sim time of the latest capture
-        self.perception_reused = False  # the latest perception step took up the one before
-        self.reusable_proposals = None  # proposals of the latest capture, while nothing has moved
         self.action = None  # behaviors.select.PickAction being executed
         self.push_action = None  # behaviors.select.PushAction being executed
         self.wanted: int | None = None  # instance id the selection wanted but could not pick

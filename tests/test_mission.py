@@ -303,7 +303,7 @@ def test_a_cycle_that_moved_nothing_takes_up_the_capture_before(tmp_path):
     while not m.done:
         m.tick()
         if m.proposals is not None and (not seen or seen[-1][3] is not m.perception):
-            seen.append((m.perception.capture, m.proposals, m.perception_reused, m.perception))
+            seen.append((m.perception.capture, m.proposals, m.perception.reused, m.perception))
     summary = m.close()
     assert summary["removed"] == 2 and summary["end_reason"].startswith("only given-up objects left")
     events = read_events(tmp_path / "mission.jsonl")
