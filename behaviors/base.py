@@ -18,6 +18,7 @@ import py_trees
 from py_trees.common import Status
 
 from planning.trajectory import Trajectory
+from robot.backends.state import MotionPhase
 
 
 class MissionLeaf(py_trees.behaviour.Behaviour):
@@ -245,6 +246,9 @@ class ScriptRunner:
         if any(s.busy for s in status):
             return False, ""
         bad = [s for s in status if not s.succeeded]
+        for traj, s in zip(trajectories, status):
+            if s.phase is MotionPhase.FAILED:
+                self.mission.motion_blocked(traj, s)
         return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
 
     def advance(self) -> Status:

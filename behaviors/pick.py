@@ -9,6 +9,8 @@ simulator says the tool holds is logged for scoring only.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from py_trees.common import Status
 
@@ -34,6 +36,11 @@ FINGER_SLACK_S = 0.1
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
 CARRY_WALL_CLEARANCE = 0.01
+#: [m] a blocked arm backs out the way it came until its tool is this far away, through waypoints this
+#: far apart [m], this fast [-, of the joint limits]
+BACK_OUT_DISTANCE = 0.06
+BACK_OUT_STEP = 0.01
+BACK_OUT_SPEED = 0.3
 
 
 def log_attempt(mission, action, success: bool, **fields) -> None:
@@ -349,6 +356,39 @@ class Place(ScriptLeaf):
         return self.fail(a.failure[0], a.failure[1])
 
 
+def back_out(m, arm: str, q: np.ndarray):
+    """A slow move back along the path of ``arm``'s last blocked motion (``Mission.blocked_motion``),
+    from where it backed off to until the tool is ``BACK_OUT_DISTANCE`` away (or at the path's start):
+    the way the arm came is free of what it ran into. None when the arm (full configuration ``q``) no
+    longer stands on that path."""
+    noted = m.blocked_motion.get(arm)
+    if noted is None:
+        return None
+    traj, t_back = noted
+    idx = m.robot.q_indices(arm)
+    qa = q[idx]
+    if np.max(np.abs(traj.sample(t_back)[0] - qa)) > m.cfg.control.tracking.start_tolerance_rad:
+        return None  # it moved on since
+    t0 = time.perf_counter()
+    tcp = m.robot.tcp_frame(arm)
+    p0 = m.robot.fk(q, tcp)[:3, 3]
+    waypoints, qt = [qa], q.copy()
+    for k in range(int(np.searchsorted(traj.t, t_back)) - 1, -1, -1):
+        qt[idx] = traj.q[k]
+        gone = float(np.linalg.norm(m.robot.fk(qt, tcp)[:3, 3] - p0))
+        if gone >= min(BACK_OUT_STEP * len(waypoints), BACK_OUT_DISTANCE) or k == 0:
+            waypoints.append(traj.q[k].copy())
+        if gone >= BACK_OUT_DISTANCE:
+            break
+    if len(waypoints) < 2:
+        return None
+    res = m.planner.retimer(arm, None, BACK_OUT_SPEED).retime(np.vstack(waypoints))
+    m.log.emit("plan", ok=res.success, ms=round((time.perf_counter() - t0) * 1000.0, 2), reason=res.reason if not res.success else "",
+               stage="" if res.success else "timing", arm=arm, purpose="back-out",
+               duration_s=round(float(res.trajectory.duration), 3) if res.success else None)
+    return res.trajectory if res.success else None
+
+
 class RecoverAttempt(ScriptLeaf):
     """After a failed attempt: release the tool, back off upward, log the attempt; always SUCCESS (the
     next cycle re-perceives)."""
@@ -364,7 +404,11 @@ class RecoverAttempt(ScriptLeaf):
             T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
             res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, m.cfg.mission.retreat_height]),
                                      cloud=m.perception.capture.cloud, allow=AllowedRegion(T[:3, 3], 0.08), seed=m.seed), "recover")
-            return res.trajectory if res.success else None
+            if res.success:
+                return res.trajectory
+            # No way straight up from where something stopped the arm (e.g. a carried object caught on
+            # the robot's body): back out the way it came.
+            return back_out(m, a.arm, q)
 
         return Script([ToolCommand(a.arm, release, label="release", timeout_s=2.0), Planned(a.arm, back_off, label="back off")])
 

@@ -150,6 +150,9 @@ class Mission:
         self._wait_until = 0.0
         # [s] sim time before which an arm starts no motion (its tool let go of an object still falling clear)
         self.arm_still_until = {"left": 0.0, "right": 0.0}
+        # An arm's last motion that something blocked after it had got under way, and the time along it
+        # [s] the arm backed off to (what Retract backs out along when the arm cannot leave from there)
+        self.blocked_motion: dict[str, tuple] = {}
         self._recorder = None
         self._view = None
         self._drop_q: dict[str, np.ndarray | None] = {}
@@ -200,6 +203,16 @@ class Mission:
         """Keep ``arm`` still for ``duration_s`` [s] of simulated time from now (scripts wait before
         starting its next motion; everything else goes on)."""
         self.arm_still_until[arm] = max(self.arm_still_until[arm], self.backend.time_s + duration_s)
+
+    def motion_blocked(self, trajectory, status) -> None:
+        """Note a motion that failed (``status``: its ``robot.backends.state.MotionStatus``). A blocked
+        one that had got under way is kept, with the time along it the arm backed off to; one that
+        stopped before leaving where it started keeps what was noted before."""
+        if not status.reason.startswith("blocked"):
+            return
+        t_back = status.elapsed_s - self.cfg.control.tracking.backoff_s
+        if t_back > 0.0:
+            self.blocked_motion[trajectory.arm] = (trajectory, min(t_back, trajectory.duration))
 
     def q_full(self) -> np.ndarray:
         """The robot's full configuration now (Pinocchio order), fingers from the width sensor; joints a

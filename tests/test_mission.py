@@ -321,3 +321,56 @@ def test_a_cycle_that_moved_nothing_takes_up_the_capture_before(tmp_path):
     fresh = [i for i in perceive if not events[i].get("reused")]
     assert len(fresh) >= summary["attempts"]
     assert summarize(events) == {k: summary[k] for k in summarize(events)}
+
+
+def test_a_blocked_arm_backs_out_the_way_it_came():
+    """A motion blocked after it got under way is noted with the time along it the arm backed off to;
+    backing out from there follows that path backward, slowly, until the tool is BACK_OUT_DISTANCE
+    away. A block before the arm got under way, or a failure that was no block, keeps the note before;
+    an arm that moved on since has no way back."""
+    import numpy as np
+
+    from behaviors.pick import BACK_OUT_DISTANCE, back_out
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.backends.state import MotionPhase, MotionStatus
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, idx, tcp = "right", m.robot.q_indices("right"), m.robot.tcp_frame("right")
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.30, -0.30, 0.10])  # over an empty part of the table
+    plan = m.plan(PlanRequest(arm, m.q_full(), target=T, seed=0), "test")
+    assert plan.success
+    traj = plan.trajectory
+    backoff = cfg.control.tracking.backoff_s
+    blocked = MotionStatus(arm, MotionPhase.FAILED, 0.9, 0.9 * traj.duration, traj.duration, reason="blocked: joint error")
+    m.motion_blocked(traj, blocked)
+    t_back = 0.9 * traj.duration - backoff
+    assert m.blocked_motion[arm] == (traj, t_back)
+    other = plan.trajectory  # a later motion blocked at once, and one that never settled: the note stays
+    m.motion_blocked(other, MotionStatus(arm, MotionPhase.FAILED, 0.01, 0.5 * backoff, 1.0, reason="blocked: joint error"))
+    m.motion_blocked(other, MotionStatus(arm, MotionPhase.FAILED, 1.0, 2.0, 1.0, reason="did not settle: joint error"))
+    assert m.blocked_motion[arm][1] == t_back
+
+    m.backend.set_arm(arm, traj.sample(t_back)[0])
+    q = m.q_full()
+    back = back_out(m, arm, q)
+    assert back is not None and back.arm == arm
+    assert np.allclose(back.q[0], q[idx], atol=1e-9)
+    path = traj.q[traj.t <= t_back + 1e-9]
+    lim = m.robot.limits(arm)
+    assert np.all(np.abs(back.qd) <= lim.velocity * 0.3 + 1e-6)  # slow
+    p0 = m.robot.fk(q, tcp)[:3, 3]
+    gone, qs = [], q.copy()
+    for qk in back.q:
+        assert np.min(np.max(np.abs(path - qk), axis=1)) < 0.02  # on the way it came (corners rounded)
+        qs[idx] = qk
+        gone.append(float(np.linalg.norm(m.robot.fk(qs, tcp)[:3, 3] - p0)))
+    assert BACK_OUT_DISTANCE - 0.005 <= gone[-1] <= BACK_OUT_DISTANCE + 0.015
+
+    m.backend.set_arm(arm, m.home[arm])  # moved on since: no way back from here
+    assert back_out(m, arm, m.q_full()) is None
+    m.close()
