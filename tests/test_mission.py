@@ -374,3 +374,52 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     m.backend.set_arm(arm, m.home[arm])  # moved on since: no way back from here
     assert back_out(m, arm, m.q_full()) is None
     m.close()
+
+
+def test_a_perception_after_a_carry_compares_with_a_frame_from_the_carry(tmp_path, monkeypatch):
+    """While an arm carries to its bin, once no arm is in the camera's view, a depth frame is taken;
+    the next perception compares its first frame with that one (taken at least settle_interval_s
+    before it) instead of waiting for a second. A motion that starts after the frame discards it."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0, out_dir=tmp_path)
+    taken = []  # (sim time, arms in view) of every early frame
+    look = Mission.look_while_out_of_view
+
+    def watched(self):
+        before = self.still_frame
+        look(self)
+        if self.still_frame is not before and self.still_frame is not None:
+            taken.append((self.still_frame[0], [a for a in ("left", "right") if self.arm_in_view(a)]))
+
+    monkeypatch.setattr(Mission, "look_while_out_of_view", watched)
+    captures = []
+    while not m.done:
+        m.tick()
+        if m.perception is not None and (not captures or captures[-1] is not m.perception):
+            captures.append(m.perception)
+    from behaviors.base import Move, Script, ScriptRunner
+    from planning.motion import PlanRequest
+
+    move = m.plan(PlanRequest("left", m.q_full(), q_goal=m.home["left"] + 0.05, seed=0), "test")
+    assert move.success
+    m.backend.run_for(cfg.mission.release_wait_s)  # the last let-go is over
+    m.still_frame = (m.backend.time_s, None)
+    ScriptRunner(m, Script([Move([move.trajectory])])).advance()
+    assert m.still_frame is None  # the scene may change from the start of a motion on
+    summary = m.close()
+    assert summary["removed"] == 3
+    assert taken and all(not in_view for _, in_view in taken)
+    events = read_events(tmp_path / "mission.jsonl")
+    perceive = [e for e in events if e["event"] == "perceive"]
+    places = [e["t_sim"] for e in events if e["event"] == "place"]
+    interval = cfg.mission.settle_interval_s
+    early = [e for e in perceive if any(0.0 <= e["t_sim"] - t < interval - 1e-9 for t in places)]
+    assert early  # perceived sooner after a place than a settle interval
+    for e in early:
+        t_frame = max(t for t, _ in taken if t <= e["t_sim"])
+        assert e["t_sim"] - t_frame >= interval - 1e-9 and e["frames"] >= 2
+    assert summarize(events) == {k: summary[k] for k in summarize(events)}
