@@ -151,7 +151,7 @@ class Mission:
         # [s] sim time before which an arm starts no motion (its tool let go of an object still falling clear)
         self.arm_still_until = {"left": 0.0, "right": 0.0}
         # An arm's last motion that something blocked after it had got under way, and the time along it
-        # [s] the arm backed off to (what Retract backs out along when the arm cannot leave from there)
+        # [s] the arm backed off to (what RecoverAttempt backs out along when there is no way straight up)
         self.blocked_motion: dict[str, tuple] = {}
         # (sim time [s], future of a depth frame) taken while no arm was in the camera's view, since the
         # last motion started: the next perception's first frame of its settle test
