@@ -150,8 +150,7 @@ class Perceive(MissionLeaf):
         if not self._reuse and m.still_frame is not None:
             # A frame from while the arms were out of view, since the last motion started: the first
             # of the settle test (the scene is still when one at least settle_interval_s later agrees).
-            t_frame, frame = m.still_frame
-            self._last_depth = frame.result()
+            t_frame, self._last_depth = m.still_frame
             self._frames = 1
             self._resume_at = m.wait_sim(max(0.0, t_frame + m.cfg.mission.settle_interval_s - m.backend.time_s))
         elif not self._reuse:

@@ -153,7 +153,7 @@ class Mission:
         # An arm's last motion that something blocked after it had got under way, and the time along it
         # [s] the arm backed off to (what RecoverAttempt backs out along when there is no way straight up)
         self.blocked_motion: dict[str, tuple] = {}
-        # (sim time [s], future of a depth frame) taken while no arm was in the camera's view, since the
+        # (sim time [s], depth frame (H x W) [m]) taken while no arm was in the camera's view, since the
         # last motion started: the next perception's first frame of its settle test
         self.still_frame: tuple | None = None
         self._recorder = None
@@ -216,7 +216,14 @@ class Mission:
             return
         if any(self.arm_in_view(arm) for arm in ("left", "right")):
             return
-        self.still_frame = (self.backend.time_s, self.submit(lambda: self.sensor.render()[0], "sensing"))
+        # Rendered at once, in the sensor's thread, not as the tree's compute job: the leaf polling this
+        # may finish in the same tick and the next one start its job.
+        t0 = time.perf_counter()
+        depth = self._executor.submit(lambda: self.sensor.render()[0]).result()
+        dt = time.perf_counter() - t0
+        self.compute_s += dt
+        self.stage_s["sensing"] += dt
+        self.still_frame = (self.backend.time_s, depth)
 
     def motion_blocked(self, trajectory, status) -> None:
         """Note a motion that failed (``status``: its ``robot.backends.state.MotionStatus``). A blocked

@@ -410,6 +410,9 @@ def test_a_perception_after_a_carry_compares_with_a_frame_from_the_carry(tmp_pat
     m.still_frame = (m.backend.time_s, None)
     ScriptRunner(m, Script([Move([move.trajectory])])).advance()
     assert m.still_frame is None  # the scene may change from the start of a motion on
+    m.still_frame = None
+    m.look_while_out_of_view()  # renders at once: a leaf may start its compute job in the same tick
+    assert m.still_frame is not None and m.still_frame[1].shape == tuple(reversed(cfg.world.camera.resolution))
     summary = m.close()
     assert summary["removed"] == 3
     assert taken and all(not in_view for _, in_view in taken)
