@@ -385,10 +385,13 @@ def back_out(m, arm: str, q: np.ndarray):
     if len(waypoints) < 2:
         return None
     res = m.planner.retimer(arm, None, BACK_OUT_SPEED).retime(np.vstack(waypoints))
-    m.log.emit("plan", ok=res.success, ms=round((time.perf_counter() - t0) * 1000.0, 2), reason=res.reason if not res.success else "",
-               stage="" if res.success else "timing", arm=arm, purpose="back-out",
-               duration_s=round(float(res.trajectory.duration), 3) if res.success else None)
-    return res.trajectory if res.success else None
+    ms = round((time.perf_counter() - t0) * 1000.0, 2)
+    if not res.success:
+        m.log.emit("plan", ok=False, ms=ms, reason=res.reason, stage="timing", arm=arm, purpose="back-out", duration_s=None)
+        return None
+    m.log.emit("plan", ok=True, ms=ms, reason="", stage="", arm=arm, purpose="back-out",
+               duration_s=round(float(res.trajectory.duration), 3))
+    return res.trajectory
 
 
 class RecoverAttempt(ScriptLeaf):
