@@ -157,9 +157,6 @@ class ScriptRunner:
 
     def _start(self, step) -> None:
         b = self.mission.backend
-        moves = isinstance(step, (Move, Planned)) or (isinstance(step, Together) and any(isinstance(s, Move) for s in step.steps))
-        if moves:
-            self.mission.still_frame = None  # the scene may change from here on
         if isinstance(step, Move):
             for traj in step.trajectories:
                 b.start(traj)

@@ -132,8 +132,7 @@ class Retract(ScriptLeaf):
 
 
 class Perceive(MissionLeaf):
-    """Wait until the scene is still (two depth frames ``settle_interval_s`` apart agree; the first may
-    be one taken since the last motion started, while no arm was in view: ``Mission.still_frame``), capture the
+    """Wait until the scene is still (two depth frames ``settle_interval_s`` apart agree), capture the
     depth sensor, segment the cloud into instances, match them to remembered objects. When no sim time
     has passed since the latest capture (the cycle moved nothing: its selection gave an object up),
     the scene is the one captured then: that capture and its instances are matched again, at once."""
@@ -146,16 +145,7 @@ class Perceive(MissionLeaf):
         self._capturing = False
         # Sim time has not moved since the latest capture: the scene is the one captured then.
         self._reuse = m.perception is not None and m.perception.captured_at_s == m.backend.time_s
-        self._future = None
-        if not self._reuse and m.still_frame is not None:
-            # A frame from while the arms were out of view, since the last motion started: the first
-            # of the settle test (the scene is still when one at least settle_interval_s later agrees).
-            t_frame, self._last_depth = m.still_frame
-            self._frames = 1
-            self._resume_at = m.wait_sim(max(0.0, t_frame + m.cfg.mission.settle_interval_s - m.backend.time_s))
-        elif not self._reuse:
-            self._future = m.submit(self._frame, "sensing")
-        m.still_frame = None
+        self._future = None if self._reuse else m.submit(self._frame, "sensing")
 
     def _frame(self):
         return self.mission.sensor.render()[0]

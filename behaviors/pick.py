@@ -307,7 +307,6 @@ class Place(ScriptLeaf):
         """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
         attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
         m, a = self.mission, self.mission.action
-        m.look_while_out_of_view()  # the next perception's first settle frame, once the arm left the view
         if a.logged:
             return ""
         outcome = read_pick(m.backend.tool(a.arm))
@@ -322,7 +321,6 @@ class Place(ScriptLeaf):
     def _still_holding(self) -> str:
         """The tool sensors over the bin, before the release: the attempt's outcome."""
         m, a = self.mission, self.mission.action
-        m.look_while_out_of_view()  # the next perception's first settle frame, once the arm left the view
         if a.logged:
             return ""
         outcome = read_pick(m.backend.tool(a.arm))

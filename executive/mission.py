@@ -153,9 +153,6 @@ class Mission:
         # An arm's last motion that something blocked after it had got under way, and the time along it
         # [s] the arm backed off to (what RecoverAttempt backs out along when there is no way straight up)
         self.blocked_motion: dict[str, tuple] = {}
-        # (sim time [s], depth frame (H x W) [m]) taken while no arm was in the camera's view, since the
-        # last motion started: the next perception's first frame of its settle test
-        self.still_frame: tuple | None = None
         self._recorder = None
         self._view = None
         self._drop_q: dict[str, np.ndarray | None] = {}
@@ -206,24 +203,6 @@ class Mission:
         """Keep ``arm`` still for ``duration_s`` [s] of simulated time from now (scripts wait before
         starting its next motion; everything else goes on)."""
         self.arm_still_until[arm] = max(self.arm_still_until[arm], self.backend.time_s + duration_s)
-
-    def look_while_out_of_view(self) -> None:
-        """Render a depth frame now for the next perception's settle test, once after the last motion
-        started, when no arm is in the camera's view (an arm carrying to its bin, out of the picture):
-        the perception then compares its first frame with this one instead of waiting
-        ``mission.settle_interval_s`` for a second."""
-        if self.still_frame is not None or (self._pending is not None and not self._pending.done()):
-            return
-        if any(self.arm_in_view(arm) for arm in ("left", "right")):
-            return
-        # Rendered at once, in the sensor's thread, not as the tree's compute job: the leaf polling this
-        # may finish in the same tick and the next one start its job.
-        t0 = time.perf_counter()
-        depth = self._executor.submit(lambda: self.sensor.render()[0]).result()
-        dt = time.perf_counter() - t0
-        self.compute_s += dt
-        self.stage_s["sensing"] += dt
-        self.still_frame = (self.backend.time_s, depth)
 
     def motion_blocked(self, trajectory, status) -> None:
         """Note a motion that failed (``status``: its ``robot.backends.state.MotionStatus``). A blocked
