@@ -126,8 +126,7 @@ class Retract(ScriptLeaf):
         res = m.planner.retimer(arm, "ruckig", ESCAPE_SPEED).retime(np.vstack([qa, best[1]]))
         if not res.success:
             return None
-        m.log.emit("plan", ok=True, ms=round((time.perf_counter() - t0) * 1000.0, 2), reason="", stage="", arm=arm,
-                   purpose="retract-escape", duration_s=round(float(res.trajectory.duration), 3))
+        m.log_plan(arm, "retract-escape", True, (time.perf_counter() - t0) * 1000.0, res.trajectory)
         return res.trajectory
 
 

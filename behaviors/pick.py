@@ -383,12 +383,11 @@ def back_out(m, arm: str, q: np.ndarray):
     if len(waypoints) < 2:
         return None
     res = m.planner.retimer(arm, None, BACK_OUT_SPEED).retime(np.vstack(waypoints))
-    ms = round((time.perf_counter() - t0) * 1000.0, 2)
+    ms = (time.perf_counter() - t0) * 1000.0
     if not res.success:
-        m.log.emit("plan", ok=False, ms=ms, reason=res.reason, stage="timing", arm=arm, purpose="back-out", duration_s=None)
+        m.log_plan(arm, "back-out", False, ms, reason=res.reason, stage="timing")
         return None
-    m.log.emit("plan", ok=True, ms=ms, reason="", stage="", arm=arm, purpose="back-out",
-               duration_s=round(float(res.trajectory.duration), 3))
+    m.log_plan(arm, "back-out", True, ms, res.trajectory)
     return res.trajectory
 
 

@@ -208,7 +208,7 @@ class Mission:
         """Note a motion that failed (``status``: its ``robot.backends.state.MotionStatus``). A blocked
         one that had got under way is kept, with the time along it the arm backed off to; one that
         stopped before leaving where it started keeps what was noted before."""
-        if not status.reason.startswith("blocked"):
+        if not status.blocked:
             return
         t_back = status.elapsed_s - self.cfg.control.tracking.backoff_s
         if t_back > 0.0:
@@ -240,10 +240,15 @@ class Mission:
     def plan(self, request, purpose: str):
         """Plan a :class:`planning.motion.PlanRequest` and log a ``plan`` event; returns the PlanResult."""
         result = self.planner.plan(request)
-        self.log.emit("plan", ok=result.success, ms=round(float(result.timings_ms.get("total", sum(result.timings_ms.values()))), 2),
-                      reason=result.reason, stage=result.stage, arm=request.arm, purpose=purpose,
-                      duration_s=round(result.trajectory.duration, 3) if result.trajectory is not None else None)
+        self.log_plan(request.arm, purpose, result.success, float(result.timings_ms.get("total", sum(result.timings_ms.values()))),
+                      result.trajectory, result.reason, result.stage)
         return result
+
+    def log_plan(self, arm: str, purpose: str, ok: bool, ms: float, trajectory=None, reason: str = "", stage: str = "") -> None:
+        """Log a ``plan`` event: whether it planned, ``ms`` [ms] of planning, the ``trajectory`` (its
+        duration is logged), and where (``stage``) and why (``reason``) it failed."""
+        self.log.emit("plan", ok=ok, ms=round(ms, 2), reason=reason, stage=stage, arm=arm,
+                      purpose=purpose, duration_s=round(float(trajectory.duration), 3) if trajectory is not None else None)
 
     def arm_in_view(self, arm: str) -> bool:
         """Whether any part of ``arm`` (links and tool, by bounding spheres) is in the overhead camera's view."""

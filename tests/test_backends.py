@@ -106,6 +106,7 @@ def test_gripper_does_not_grasp_an_80mm_wide_box(pick, backend):
     assert p.backend.held_object("right") is None
     if backend == "mujoco":  # the fingers landed on the box: motion supervision stopped the arm
         assert p.descent.phase is MotionPhase.FAILED and "blocked" in p.descent.reason
+        assert p.descent.blocked  # supervision says so, not only its reason
 
 
 def test_gripper_force_is_limited_to_the_command(cfg, robot_model, home_q):

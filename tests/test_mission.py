@@ -347,11 +347,11 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     traj = plan.trajectory
     backoff = cfg.control.tracking.backoff_s
     failed = MotionPhase.FAILED
-    m.motion_blocked(traj, MotionStatus(arm, failed, 0.9, 0.9 * traj.duration, traj.duration, reason="blocked: joint error"))
+    m.motion_blocked(traj, MotionStatus(arm, failed, 0.9, 0.9 * traj.duration, traj.duration, reason="blocked: joint error", blocked=True))
     t_back = 0.9 * traj.duration - backoff
     assert m.blocked_motion[arm] == (traj, t_back)
     other = plan.trajectory  # a later motion blocked at once, and one that never settled: the note stays
-    m.motion_blocked(other, MotionStatus(arm, failed, 0.01, 0.5 * backoff, 1.0, reason="blocked: joint error"))
+    m.motion_blocked(other, MotionStatus(arm, failed, 0.01, 0.5 * backoff, 1.0, reason="blocked: joint error", blocked=True))
     m.motion_blocked(other, MotionStatus(arm, failed, 1.0, 2.0, 1.0, reason="did not settle: joint error"))
     assert m.blocked_motion[arm][1] == t_back
 

@@ -107,6 +107,7 @@ class MotionFollower:
         self._max_tcp_err = 0.0
         self._tcp_err = 0.0
         self._reason = ""
+        self._blocked = False
         self._last_progress = 0.0
         self._t_finish: float | None = None
 
@@ -141,6 +142,7 @@ class MotionFollower:
         self._t_end_ref = t_now + self._ref.duration
         self._max_joint_err = self._max_tcp_err = self._tcp_err = 0.0
         self._reason = ""
+        self._blocked = False
         self._last_progress = 0.0
         self._t_finish = None
 
@@ -181,7 +183,8 @@ class MotionFollower:
         self._tcp_err = tcp_error_m
         self._max_tcp_err = max(self._max_tcp_err, tcp_error_m)
         if err > self.tol.collision_error_rad:
-            self._fail(t, q, q_ref, f"blocked: joint error {err:.3f} rad exceeded {self.tol.collision_error_rad} rad (collision?)")
+            self._fail(t, q, q_ref, f"blocked: joint error {err:.3f} rad exceeded {self.tol.collision_error_rad} rad (collision?)",
+                       blocked=True)
             return
         if t < self._t_end_ref - 1e-12:
             return
@@ -196,7 +199,7 @@ class MotionFollower:
         elif t - self._t_end_ref > self.tol.settle_timeout_s:
             self._fail(t, q, q_ref, f"did not settle: joint error {err:.4f} rad {self.tol.settle_timeout_s} s after the last sample")
 
-    def _fail(self, t: float, q: np.ndarray, q_ref: np.ndarray, reason: str) -> None:
+    def _fail(self, t: float, q: np.ndarray, q_ref: np.ndarray, reason: str, blocked: bool = False) -> None:
         """Stop and back off along the path by ``backoff_s`` of its time (as ABB's motion supervision
         reverses a little after a collision), so whatever blocked the arm is not left pressed."""
         if self._phase is not MotionPhase.STOPPING:
@@ -205,6 +208,7 @@ class MotionFollower:
         q_back = self._ref.sample(max(0.0, t_rel - self.tol.backoff_s))[0] if self._ref is not None else q
         self._phase = MotionPhase.FAILED
         self._reason = reason
+        self._blocked = blocked
         self._t_finish = t
         self.hold(np.clip(q_back, self.limits.lower, self.limits.upper))
 
@@ -220,4 +224,4 @@ class MotionFollower:
         else:
             progress = self._last_progress
         return MotionStatus(self.arm, self._phase, progress, elapsed, self._duration, self._max_joint_err,
-                            self._max_tcp_err, self._tcp_err, self._reason)
+                            self._max_tcp_err, self._tcp_err, self._reason, self._blocked)

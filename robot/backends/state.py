@@ -31,7 +31,9 @@ class MotionStatus:
 
     ``progress`` is the fraction [0, 1] of the trajectory's duration elapsed; ``elapsed_s`` is the time
     since the start [s]; ``max_joint_error_rad`` and ``max_tcp_error_m`` are the largest tracking errors
-    seen so far (measured minus reference, at the control rate) and ``tcp_error_m`` the latest one.
+    seen so far (measured minus reference, at the control rate) and ``tcp_error_m`` the latest one;
+    ``blocked``: supervision stopped the arm because something was in the way (a FAILED motion that
+    was not blocked never settled).
     """
 
     arm: str
@@ -43,6 +45,7 @@ class MotionStatus:
     max_tcp_error_m: float = 0.0
     tcp_error_m: float = 0.0
     reason: str = ""
+    blocked: bool = False
 
     @property
     def busy(self) -> bool:
