@@ -17,7 +17,7 @@ from py_trees.common import Status
 
 from behaviors.base import JobLeaf, MissionLeaf
 from planning.collision_world import AllowedRegion, AttachedObject
-from planning.motion import PlanRequest
+from planning.motion import PlanRequest, PlanStatus
 from planning.trajectory import Trajectory
 from robot.transforms import T_inv, make_T, rot_z
 
@@ -263,6 +263,8 @@ class SelectPush(JobLeaf):
                 tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success,
                               "reason": down.reason})
                 if not down.success:
+                    if down.status is PlanStatus.IK_IN_COLLISION:
+                        continue  # the arm hit something at the start (a bin's wall): the tool turned may not
                     break
                 q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
                 push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),

@@ -1074,6 +1074,7 @@ class GraspProposalConfig:
     rotations: int  # [-] closing-axis angles about the approach over [0, pi)
     depths: tuple[float, ...]  # [m] fingertip depth beyond the sampled surface point along the approach
     top_down: bool  # also try the vertical approach at every sample (besides approach = -normal)
+    centre_samples: bool  # one more sample per instance at the middle of its footprint, top height, approached straight down (a ring taken whole)
     max_approach_tilt_deg: float  # [deg] approaches tilted more than this from straight down are dropped
     friction: float  # [-] Coulomb friction coefficient of the antipodal test
     width_margin: float  # [m] wanted clearance per side between pad and contact when opening

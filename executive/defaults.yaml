@@ -182,6 +182,7 @@ proposals:
     rotations: 8                   # closing-axis angles over [0, pi) (22.5 deg apart)
     depths: [0.01, 0.02, 0.03]     # [m] fingertips beyond the sampled surface point (plus the deepest the table allows)
     top_down: true
+    centre_samples: true           # plus one sample per instance at its footprint's middle, approached straight down: a ring's pads close on it whole
     max_approach_tilt_deg: 45.0
     friction: 0.5                  # conservative against the simulator's 0.8
     width_margin: 0.003            # [m] per side (the fingers open to the contact width + 2x this: objects up to 44 mm fit the 50 mm gripper)

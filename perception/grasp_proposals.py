@@ -98,6 +98,20 @@ def allocate_samples(labels: np.ndarray, total: int, min_per_instance: int, rng:
     return np.sort(np.concatenate(out)) if out else np.zeros(0, dtype=int)
 
 
+def footprint_centres(points: np.ndarray, labels: np.ndarray, n_up: np.ndarray, table_offset: float) -> tuple[np.ndarray, np.ndarray]:
+    """One more sample per instance: the middle of its points seen from above, raised to its top
+    ((M, 3) world [m], approached straight down), and the instance ids (M,). Samples on an object's
+    surface centre the closing region on themselves, so an object whose middle is empty (a ring, a
+    frame) is only ever taken by one side; from here the pads close on it whole."""
+    ids = np.unique(labels[labels >= 0])
+    out = np.zeros((len(ids), 3))
+    for k, i in enumerate(ids):
+        q = points[labels == i]
+        h = q @ n_up - table_offset
+        out[k] = q.mean(axis=0) + (h.max() - h.mean()) * n_up
+    return out, ids.astype(labels.dtype)
+
+
 def gripper_in_collision(
     T_world_tcp: np.ndarray,
     opening: np.ndarray,
@@ -224,6 +238,10 @@ def propose_grasps(
     r_nb = float(np.sqrt(y_finger**2 + geom.pad_half_width**2 + depth_cap**2))
 
     p_s, n_s, l_s = pts[samples], nrm[samples], labels[samples]
+    if cfg.centre_samples:
+        c_p, c_l = footprint_centres(coll_pts, coll_lab, n_up, table_offset)
+        p_s, l_s = np.vstack([p_s, c_p]), np.concatenate([l_s, c_l])
+        n_s = np.vstack([n_s, np.broadcast_to(n_up, c_p.shape)])
     # Approaches (S, 2, 3): along the inward normal, and straight down; each kept if not tilted too far.
     appr = np.stack([-n_s, np.broadcast_to(DOWN, n_s.shape)], axis=1)
     a_ok = appr @ DOWN >= np.cos(np.radians(cfg.max_approach_tilt_deg)) - 1e-9

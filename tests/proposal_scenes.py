@@ -34,6 +34,13 @@ def pen(radius=0.005, length=0.14, xy=(0.4, 0.0), yaw=0.0) -> trimesh.Trimesh:
     return m
 
 
+def ring(r_in=0.008, r_out=0.02, height=0.008, xy=(0.4, 0.0)) -> trimesh.Trimesh:
+    """A ring (washer) lying flat on the table at ``xy``."""
+    m = trimesh.creation.annulus(r_min=r_in, r_max=r_out, height=height, sections=48)
+    m.apply_translation([xy[0], xy[1], height / 2])
+    return m
+
+
 def overhead(meshes, n_points=16384, rng=None, noise=0.0) -> Observation:
     """The shipped overhead sensor's view of ``meshes`` on the table (ray cast), as an Observation."""
     cam = _WORLD.camera

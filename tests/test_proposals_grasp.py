@@ -4,13 +4,13 @@ stroke, pens across their axis, fingers clear of neighbours and of the table; NM
 import numpy as np
 import pytest
 
-from perception.grasp_proposals import gripper_in_collision, propose_grasps
+from perception.grasp_proposals import footprint_centres, gripper_in_collision, propose_grasps
 from perception.nms import pose_nms
 from perception.normals import estimate_normals
 from perception.segmentation import euclidean_segmentation
 from perception.suction_proposals import propose_suctions
 from perception.tool_geometry import gripper_geometry, suction_geometry
-from proposal_scenes import box, overhead, pen, surface_observation
+from proposal_scenes import box, overhead, pen, ring, surface_observation
 
 GEOM = gripper_geometry()
 
@@ -95,6 +95,27 @@ def test_fingers_do_not_enter_a_gap_too_narrow_for_them(cfg, rng):
     wide, wide_x = along_x(0.045)
     assert len(narrow) > 0 and not narrow_x.any()
     assert wide_x.any()
+
+
+def test_footprint_centre_of_a_ring_is_the_middle_of_its_hole_at_its_top():
+    mesh = ring(0.012, 0.025, 0.01, xy=(0.38, -0.06))
+    pts = mesh.sample(4000, return_index=False)
+    labels = np.full(len(pts), 5)
+    centres, ids = footprint_centres(pts, labels, np.array([0.0, 0.0, 1.0]), 0.0)
+    assert list(ids) == [5]
+    assert centres[0] == pytest.approx([0.38, -0.06, 0.01], abs=1e-3)
+
+
+def test_a_small_ring_is_taken_whole_from_the_middle(cfg, rng):
+    """A 43 mm ring with a 17 mm hole (no finger fits in it): the sample at its middle closes the pads
+    on the whole ring, the hand centred on the hole."""
+    obs = overhead([ring(0.0085, 0.0215, 0.008, xy=(0.40, 0.05))])
+    g, _, _ = grasps_for(cfg, obs, rng)
+    centred = np.linalg.norm(g.T_world_tcp[:, :2, 3] - [0.40, 0.05], axis=1) < 0.001
+    assert centred.any()
+    assert np.all(np.abs(g.contact_width[centred] - 0.043) < 0.003)
+    assert np.all(g.width[centred] <= GEOM.max_opening + 1e-12)
+    assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
 
 
 def test_gripper_collision_test_sees_fingers_housing_and_sweep():
