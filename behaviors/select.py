@@ -260,8 +260,8 @@ class SelectPush(JobLeaf):
                 T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
                 down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
                               "push-approach")
-                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success,
-                              "reason": down.reason})
+                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "turn": k,
+                              "ok": down.success, "reason": down.reason})
                 if not down.success:
                     if down.status is PlanStatus.IK_IN_COLLISION:
                         continue  # the arm hit something at the start (a bin's wall): the tool turned may not

@@ -374,3 +374,39 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     m.backend.set_arm(arm, m.home[arm])  # moved on since: no way back from here
     assert back_out(m, arm, m.q_full()) is None
     m.close()
+
+
+def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
+    """Every IK solution of a push's start in collision (an arm against a bin's wall) is not the end of
+    that push: SelectPush turns the tool about its axis and plans again."""
+    import numpy as np
+
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanStatus, _fail
+    from robot.scene import load_scene
+
+    scene = tmp_path / "pen.yaml"
+    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
+                     " pose: {xyz: [0.36, 0.42, 0.005], rpy: [0, 1.5708, 0]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+    plan, refused = m.plan, []
+
+    def first_push_start_collides(request, purpose):
+        if purpose == "push-approach" and not refused:
+            refused.append(purpose)
+            return _fail(PlanStatus.IK_IN_COLLISION, "ik", "3 converged solutions in 32 starts were in collision (test)", {})
+        return plan(request, purpose)
+
+    m.plan = first_push_start_collides
+    m.run(max_ticks=400)
+    pushes = [e for e in read_events(tmp_path / "run" / "mission.jsonl") if e["event"] == "select" and e.get("kind") != "prehensile"
+              and e.get("action") == "push"]
+    assert refused and pushes
+    tried = pushes[0]["tried"]
+    assert "(test)" in tried[0]["reason"] and not tried[0]["ok"]
+    # The same proposal again, the tool turned: its start was planned this time (whatever its stroke did).
+    assert (tried[1]["object"], tried[1]["score"], tried[0]["turn"], tried[1]["turn"]) == (tried[0]["object"], tried[0]["score"], 0, 1)
+    assert tried[1]["ok"] or tried[1]["reason"].startswith("stroke:")
+    assert np.isfinite(pushes[0]["score"])
