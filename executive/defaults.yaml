@@ -261,7 +261,7 @@ mission:
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
-  held_radius: 0.06               # [m] the held object's collision box: its points this close to the tool
+  held_radius: 0.10               # [m] the held object's collision box: its points this close to the tool (0.06 left a 17 cm bottle's ends, a basket's far wall out of it: carried into the body or a bin wall)
   push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
