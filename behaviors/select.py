@@ -17,7 +17,7 @@ from py_trees.common import Status
 
 from behaviors.base import JobLeaf, MissionLeaf
 from planning.collision_world import AllowedRegion, AttachedObject
-from planning.motion import PlanRequest
+from planning.motion import PlanRequest, PlanStatus
 from planning.trajectory import Trajectory
 from robot.transforms import T_inv, make_T, rot_z
 
@@ -260,9 +260,11 @@ class SelectPush(JobLeaf):
                 T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
                 down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
                               "push-approach")
-                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "ok": down.success,
-                              "reason": down.reason})
+                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "turn": k,
+                              "ok": down.success, "reason": down.reason})
                 if not down.success:
+                    if down.status is PlanStatus.IK_IN_COLLISION:
+                        continue  # the arm hit something at the start (a bin's wall): the tool turned may not
                     break
                 q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
                 push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),

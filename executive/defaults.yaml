@@ -182,6 +182,7 @@ proposals:
     rotations: 8                   # closing-axis angles over [0, pi) (22.5 deg apart)
     depths: [0.01, 0.02, 0.03]     # [m] fingertips beyond the sampled surface point (plus the deepest the table allows)
     top_down: true
+    centre_samples: true           # plus one sample per instance at its footprint's middle, approached straight down: a ring's pads close on it whole
     max_approach_tilt_deg: 45.0
     friction: 0.5                  # conservative against the simulator's 0.8
     width_margin: 0.003            # [m] per side (the fingers open to the contact width + 2x this: objects up to 44 mm fit the 50 mm gripper)
@@ -260,7 +261,7 @@ mission:
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
-  held_radius: 0.06               # [m] the held object's collision box: its points this close to the tool
+  held_radius: 0.10               # [m] the held object's collision box: its points this close to the tool (0.06 left a 17 cm bottle's ends, a basket's far wall out of it: carried into the body or a bin wall)
   push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
