@@ -5,7 +5,8 @@ The method follows GPD's hand search and Drake's clutter demo: sample surface po
 also tried whole), approach each along its inward surface normal (and straight down), turn the
 closing axis about the approach, slide the fingertips a few depths past the point, and keep the
 hands whose closing region holds the object and whose fingers and palm hold no point (GraspNet's
-model-free collision test, on a voxel-downsampled cloud). Then non-maximum suppression over position and rotation.
+model-free collision test, on a voxel-downsampled cloud). Then non-maximum suppression over position
+and rotation.
 
 Contacts and quality. In the hand frame (x across the pads, y closing, z approach) the contacts are
 the object's extreme points along y inside the closing region; the hand is centred between them and
