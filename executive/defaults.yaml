@@ -207,6 +207,8 @@ proposals:
     ring_max_warp: 0.0005          # [m] a rim bent out of plane by more than this leaks (robot control.suction.flatness_m): the side of a can or lying bottle (r 17-24 mm bends a 10 mm rim 1-1.5 mm)
     ring_max_bump: 0.0015          # [m] a rim point farther than this from the fitted plane is a ridge under the lip (a 3 mm wire across a box): it leaks; 3x the sensor's 0.5 mm noise
     interior_ring: true
+    edge_margin: 0.003             # [m] a proposal's cup must also fit with this margin: a ring 3 mm wider than the cup lies on the face too (a lip at a can top's edge loses its seal as the object sways on the lift)
+    cup_axis: rim                  # rim: the cup along the fitted rim plane's normal (a point normal from ~10 neighbours errs 1.7 deg on average, up to 6 deg, and a cup tilted on a flat top peels it off as it lifts); normal: the point normal (the paper's M1)
     normal_std_b: 5.0              # [1/rad]
     threshold: 0.3                 # the paper's u
     max_candidates: 3000

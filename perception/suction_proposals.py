@@ -26,10 +26,13 @@ Collision: no point may lie inside the cup (beyond ``ring_max_depth`` behind the
 in the rim), the tube, the housing (its circumscribed cylinder) or their sweep over the last
 ``approach_distance`` of a straight approach.
 
-Each proposal is ``T_world_tcp``: origin at the cup face centre, z = ``M1``. With the seal score
-the face lies on the rim's plane: the contact point moved along ``M1`` by the rim's mean depth
-(``SealResult.rim_depth``, below the crown of a convex surface), where the lip meets the surface all
-round; with Normal-STD it is the contact point.
+Each proposal is ``T_world_tcp``: origin at the cup face centre, z = ``M1``, or with the seal score
+and ``cup_axis: rim`` z = ``M``, the rim plane's inward normal (the point normal, from the few cloud
+points around the contact, errs a few degrees more than the plane fitted to the rim, and a cup
+tilted on a flat top pulls at one edge of it). With the seal score the face lies on the rim's
+plane: the contact point moved along ``M1`` by the rim's mean depth (``SealResult.rim_depth``, below
+the crown of a convex surface), where the lip meets the surface all round; with Normal-STD it is the
+contact point. The score is the paper's either way.
 """
 
 from __future__ import annotations
@@ -83,7 +86,8 @@ class SealResult:
     contact point along the approach the rim meets the surface on average (> 0 on a convex surface,
     where the lip touches below the crown; 0 where incomplete), ``bump`` [m] the largest distance of
     a rim point from the fitted plane (a ridge or a step under the lip: a wire lying on the object;
-    inf where incomplete)."""
+    inf where incomplete), ``axis`` (m, 3) the fitted plane's inward normal M (unit, on the approach's
+    side; the approach itself where incomplete)."""
 
     score: np.ndarray
     complete: np.ndarray
@@ -92,6 +96,7 @@ class SealResult:
     warp: np.ndarray
     rim_depth: np.ndarray
     bump: np.ndarray
+    axis: np.ndarray
 
 
 def ring_warp(contacts: np.ndarray, centres: np.ndarray, approach: np.ndarray, radius: float) -> np.ndarray:
@@ -254,7 +259,8 @@ def seal_scores(projector, centres: np.ndarray, approach: np.ndarray, centre_lab
     sealed = complete & (warp <= cfg.ring_max_warp) & (bump <= cfg.ring_max_bump)
     score = np.where(sealed, np.exp(-cfg.b * sigma) * cos, 0.0)
     rim_depth = np.where(complete, np.einsum("mnd,md->m", contacts - centres[:, None, :], approach) / contacts.shape[1], 0.0)
-    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp, rim_depth, bump)
+    axis = np.where(complete[:, None], -plane_n, approach)
+    return SealResult(score, complete, np.where(complete, sigma, np.inf), cos, warp, rim_depth, bump, axis)
 
 
 def normal_std_scores(
@@ -375,19 +381,30 @@ def propose_suctions(
     if len(cand) == 0:
         return SuctionProposals.empty(), point_score
     tree = tree or cKDTree(pts)
-    approach = -nrm[cand]
+    approach = -nrm[cand]  # M1
+    axis = approach
     if cfg.method == "seal":
         proj = ring_projector(pts, labels, tree, cfg, xyz_image, K, T_world_camera, dense_points, dense_labels)
         seal = seal_scores(proj, pts[cand], approach, labels[cand], geom.cup_radius, cfg)
         score, rim_depth = seal.score, seal.rim_depth
+        if cfg.cup_axis == "rim":
+            # The rim's plane, fitted to the ring of surface points at the cup radius, is the surface the
+            # lip meets; the point normal, from the few cloud points around the contact, errs more.
+            axis = seal.axis
+        live = np.flatnonzero(score > cfg.threshold)
+        if cfg.edge_margin > 0.0 and len(live):
+            # The lip must keep clear of the face's edge: a ring edge_margin wider than the cup lies on
+            # the surface too (the image resolves edges to a pixel, and a held object sways).
+            _, hit = proj(pts[cand[live]], axis[live], labels[cand[live]], geom.cup_radius + cfg.edge_margin, cfg.ring_samples)
+            score[live[~hit.all(axis=1)]] = 0.0
     else:
         score = normal_std_scores(tree, nrm, labels, pts[cand], labels[cand], geom.cup_radius, cfg.normal_std_b)
         rim_depth = np.zeros(len(cand))
-    e1, e2 = orthonormal_basis(approach)
+    e1, e2 = orthonormal_basis(axis)
     # The cup face sits where its lip meets the surface: on the rim's plane (below the crown of a
     # convex surface), so a lip that reaches seal_gap in front of the face touches all round.
     face = pts[cand] + np.clip(rim_depth, -cfg.ring_max_depth, cfg.ring_max_depth)[:, None] * approach
-    T = frames_from_axes(e1, e2, approach, face)
+    T = frames_from_axes(e1, e2, axis, face)
     positive = score > cfg.threshold
     coarse = voxel_downsample(pts, _HOUSING_VOXEL)[0]
     collide = cup_in_collision(T[positive], tree, pts, geom, cfg.cup_clearance, cfg.ring_max_depth, cfg.approach_distance,
