@@ -219,3 +219,45 @@ def test_proposals_sit_on_objects_with_approach_into_the_surface(cfg, scfg, rng)
     assert set(props.instance.tolist()) == {0, 1}
     d = np.linalg.norm(props.T_world_tcp[:, None, :3, 3] - props.T_world_tcp[None, :, :3, 3], axis=-1)
     assert np.all(d[np.triu_indices(len(props), 1)] >= scfg.nms_distance - 1e-9)
+
+
+def tilt_deg(a, b):
+    return np.degrees(np.arccos(np.clip(np.einsum("...d,...d->...", a, b), -1.0, 1.0)))
+
+
+def test_cup_points_along_the_rim_plane_not_a_wrong_point_normal(scfg, rng):
+    """Point normals 5 deg off a flat top (what a few noisy neighbours give): the cup still comes
+    straight down onto it along the fitted rim plane's normal; with ``cup_axis: normal`` it would
+    come down 5 deg tilted, along the point normal."""
+    obs = overhead([box((0.08, 0.06, 0.03), xy=(0.4, 0.0))])
+    labels = np.where(obs.point_seg >= 2, 0, -1)
+    t = np.radians(5.0)
+    normals = np.tile([np.sin(t), 0.0, np.cos(t)], (len(obs.points), 1))
+    args = (obs.points, normals, labels)
+    kw = dict(xyz_image=obs.xyz_image, K=obs.K, T_world_camera=obs.T_world_camera)
+    rim, _ = propose_suctions(*args, scfg, suction_geometry(R_CUP), rng, **kw)
+    point, _ = propose_suctions(*args, dataclasses.replace(scfg, cup_axis="normal"), suction_geometry(R_CUP), rng, **kw)
+    assert len(rim) > 5 and len(point) > 5
+    assert np.all(tilt_deg(rim.T_world_tcp[:, :3, 2], DOWN) < 0.3)
+    assert np.allclose(tilt_deg(point.T_world_tcp[:, :3, 2], DOWN), 5.0, atol=1e-6)
+
+
+def test_proposals_keep_the_lip_clear_of_the_face_edge(scfg, rng):
+    """A 50 x 50 mm top and a 10 mm cup: with the 3 mm edge margin every cup centre lies within
+    25 - 10 - 3 = 12 mm of the middle (plus a pixel's footprint, ~1.6 mm here); without it cups go to
+    the very edge of what the 10 mm ring allows."""
+    obs = overhead([box((0.05, 0.05, 0.03), xy=(0.4, 0.0))])
+    labels = np.where(obs.point_seg >= 2, 0, -1)
+    normals = np.tile([0.0, 0.0, 1.0], (len(obs.points), 1))
+    kw = dict(xyz_image=obs.xyz_image, K=obs.K, T_world_camera=obs.T_world_camera)
+
+    def reach(c):
+        props, point_score = propose_suctions(obs.points, normals, labels, c, suction_geometry(R_CUP), rng, **kw)
+        on = np.flatnonzero(point_score > c.threshold)
+        assert len(props) > 0
+        return np.max(np.abs(obs.points[on, :2] - [0.4, 0.0]))
+
+    margin = scfg.edge_margin
+    assert margin == pytest.approx(0.003)
+    assert reach(scfg) <= 0.025 - R_CUP - margin + 0.0016
+    assert reach(dataclasses.replace(scfg, edge_margin=0.0)) > 0.025 - R_CUP - 0.0016
