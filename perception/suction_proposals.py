@@ -32,7 +32,9 @@ points around the contact, errs a few degrees more than the plane fitted to the 
 tilted on a flat top pulls at one edge of it). With the seal score the face lies on the rim's
 plane: the contact point moved along ``M1`` by the rim's mean depth (``SealResult.rim_depth``, below
 the crown of a convex surface), where the lip meets the surface all round; with Normal-STD it is the
-contact point. The score is the paper's either way.
+contact point. The score is the paper's either way; proposals (not the labels, which call
+:func:`seal_scores` themselves) also need a ring ``edge_margin`` wider than the cup to lie on the
+surface, so the lip keeps clear of the face's edge (score 0 otherwise).
 """
 
 from __future__ import annotations
