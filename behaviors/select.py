@@ -25,6 +25,10 @@ from robot.transforms import T_inv, make_T, rot_z
 MIN_HALF_EXTENT = 0.004
 #: [m] around a pose exact IK could not reach, the reachability map is not trusted (for pushes)
 FAILED_REACH_RADIUS = 0.03
+#: [m] a lid over the bin a tool is leaving lies this much farther than the collision padding below the
+#: arm's lowest point, as cloud points this far apart [m]
+BIN_LID_GAP = 0.003
+BIN_LID_SPACING = 0.01
 
 
 def preopen_width(mission, arm: str, width: float) -> float:
@@ -67,6 +71,48 @@ class PushAction:
     instance: int
     tracked: object
     trajectories: list[Trajectory] = field(default_factory=list)
+
+
+def lowest_point_z(mission, arm: str) -> float:
+    """[m] world height of the lowest point of ``arm``'s collision shapes where the arm is now."""
+    from planning.robot_geometry import ShapeSet
+
+    shapes = getattr(mission, "_shape_set", None)
+    if shapes is None:
+        shapes = mission._shape_set = ShapeSet(mission.robot)
+    low = np.inf
+    for T, rg in zip(shapes.world_poses(mission.q_full()), shapes.shapes):
+        if rg.arm != arm:
+            continue
+        if rg.shape.kind == "box":
+            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * np.asarray(rg.shape.size)
+            low = min(low, float(np.min(corners @ T[:3, :3].T[:, 2] + T[2, 3])))
+        else:  # cylinder or capsule along its z: the ends, less the radius
+            r, h = rg.shape.size
+            low = min(low, float(T[2, 3] - abs(T[2, 2]) * h - r))
+    return low
+
+
+def bin_lid(mission, arm: str) -> np.ndarray:
+    """Points (n, 3) world [m] of a lid over ``arm``'s bin just under the arm's lowest point, when its
+    tool is above the bin (none otherwise). The camera does not see into the bins, and what the arm
+    dropped there piles up to just under the tool: a path out of the bin may not go down until it has
+    left the bin's footprint."""
+    d = mission.cfg.world.dropoff
+    centre = np.asarray(getattr(d, arm), float)
+    half = 0.5 * np.asarray(d.bin_size[:2], float)
+    T = mission.backend.T_world_tcp(arm)
+    if np.any(np.abs(T[:2, 3] - centre) > half):
+        return np.zeros((0, 3))
+    # The scene octree's leaf holding a lid point may reach one leaf above it.
+    col = mission.cfg.planning.collision
+    z = lowest_point_z(mission, arm) - col.padding - col.octree_resolution - BIN_LID_GAP
+    if z <= d.bin_size[2]:
+        return np.zeros((0, 3))
+    xs = centre[0] + np.arange(-half[0], half[0] + 1e-9, BIN_LID_SPACING)
+    ys = centre[1] + np.arange(-half[1], half[1] + 1e-9, BIN_LID_SPACING)
+    X, Y = np.meshgrid(xs, ys)
+    return np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
 
 
 def top_centres(cloud: np.ndarray, segmentation, depth: float = 0.01) -> dict[int, np.ndarray]:
@@ -165,6 +211,8 @@ class SelectPrehensile(JobLeaf):
         reachable = [c for c in candidates if c[1]][: cfg.max_candidates]
         reachable += [c for c in candidates if not c[1]][: cfg.max_unmapped_candidates]
         tried = []
+        lids = {arm: bin_lid(m, arm) for arm in m.tools} if cfg.bin_lid else {}
+        clouds = {arm: np.vstack([cloud, lids[arm]]) if len(lids.get(arm, ())) else cloud for arm in m.tools}
         for _, _, kind, arm, i in reachable:
             p = props.grasps if kind == "grasp" else props.suctions
             score = float(p.score[i])
@@ -175,7 +223,7 @@ class SelectPrehensile(JobLeaf):
             # The fingers open to the grasp's pre-opening on the way (Approach): the approach is
             # checked with them there.
             q_plan = m.with_fingers(q, arm, preopen_width(m, arm, float(p.width[i]))) if kind == "grasp" else q
-            result = m.plan(PlanRequest(arm, q_plan, target=T, approach=cfg.approach_distance, cloud=cloud, seed=m.seed + len(tried)),
+            result = m.plan(PlanRequest(arm, q_plan, target=T, approach=cfg.approach_distance, cloud=clouds[arm], seed=m.seed + len(tried)),
                             f"{kind}-approach")
             tried.append({"action": kind, "arm": arm, "score": round(score, 4), "object": inst, "ok": result.success,
                           "stage": result.stage, "reason": result.reason})
