@@ -410,3 +410,49 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert (tried[1]["object"], tried[1]["score"], tried[0]["turn"], tried[1]["turn"]) == (tried[0]["object"], tried[0]["score"], 0, 1)
     assert tried[1]["ok"] or tried[1]["reason"].startswith("stroke:")
     assert np.isfinite(pushes[0]["score"])
+
+
+def test_an_approach_from_over_the_bin_leaves_it_before_going_down(tmp_path):
+    """The pile in a bin is not seen: an approach that starts with the tool over its bin is planned
+    with a lid just under the arm, so the path goes out of the bin's footprint before it goes down.
+    Straight down from the drop-off pose is then in collision; the approach to the table is not."""
+    import numpy as np
+
+    from behaviors.select import bin_lid, lowest_point_z
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    scene = tmp_path / "cube.yaml"
+    scene.write_text("objects:\n  - {name: cube, shape: box, size: [0.02, 0.02, 0.02], mass: 0.05, pose: {xyz: [0.40, -0.30, 0.02]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, max_attempts=1)
+    arm = "right"
+    assert len(bin_lid(m, arm)) == 0  # at home: not over the bin
+    q_drop = m.drop_configuration(arm)
+    m.backend.set_arm(arm, q_drop)
+    lid = bin_lid(m, arm)
+    col = cfg.planning.collision
+    low = lowest_point_z(m, arm)
+    assert len(lid) > 100 and np.ptp(lid[:, 2]) == 0.0
+    assert lid[0, 2] == pytest.approx(low - col.padding - col.octree_resolution - 0.003)
+    centre, half = np.asarray(cfg.world.dropoff.right), 0.5 * np.asarray(cfg.world.dropoff.bin_size[:2])
+    assert np.all(np.abs(lid[:, :2] - centre) <= half + 1e-9)
+    q = m.q_full()
+    # 3 cm further down into the bin: free without the lid, not with it.
+    ik = m.planner.ik_solver(arm)
+    T_drop = ik.tcp_pose(q_drop, q)
+    q_down, ok = ik.track(make_T(T_drop[:3, :3], T_drop[:3, 3] - [0.0, 0.0, 0.03]), q_drop, q, time_budget_s=0.2)
+    assert ok
+    assert m.plan(PlanRequest(arm, q, q_goal=q_down, seed=0), "test").success
+    assert not m.plan(PlanRequest(arm, q, q_goal=q_down, cloud=lid, seed=0), "test").success
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.35, -0.15, 0.05])
+    res = m.plan(PlanRequest(arm, q, target=T, approach=0.05, cloud=lid, seed=0), "test")
+    assert res.success
+    for q_arm in res.trajectory.q:
+        m.backend.set_arm(arm, q_arm)
+        if np.all(np.abs(m.backend.T_world_tcp(arm)[:2, 3] - centre) <= half):
+            assert lowest_point_z(m, arm) >= lid[0, 2]
+    m.close()
