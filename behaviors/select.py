@@ -75,11 +75,7 @@ class PushAction:
 
 def lowest_point_z(mission, arm: str) -> float:
     """[m] world height of the lowest point of ``arm``'s collision shapes where the arm is now."""
-    from planning.robot_geometry import ShapeSet
-
-    shapes = getattr(mission, "_shape_set", None)
-    if shapes is None:
-        shapes = mission._shape_set = ShapeSet(mission.robot)
+    shapes = mission.shape_set
     low = np.inf
     for T, rg in zip(shapes.world_poses(mission.q_full()), shapes.shapes):
         if rg.arm != arm:

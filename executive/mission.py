@@ -93,6 +93,7 @@ class Mission:
         from perception.sensor import DepthSensor
         from planning.motion import MotionPlanner
         from planning.reachability import Reachability
+        from planning.robot_geometry import ShapeSet
         from robot.backends.registry import make_backend
         from robot.model import RobotModel
         from robot.scene import build_scene_world, config_for_scene
@@ -112,6 +113,7 @@ class Mission:
         self.world = build_scene_world(cfg, scene, self.rng)
         self.backend = make_backend(cfg.robot.backend, self.world, cfg)
         self.robot = RobotModel(self.world.desc)
+        self.shape_set = ShapeSet(self.robot)  # the robot's collision shapes, for numpy queries (behaviors.select.bin_lid)
         # The mission's IK may take longer than the planning benchmark's budget: a decision should not
         # fail because the computer was busy.
         ik = dataclasses.replace(cfg.planning.ik, time_budget_ms=max(cfg.planning.ik.time_budget_ms, cfg.mission.ik_time_budget_ms),
