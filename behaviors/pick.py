@@ -15,7 +15,7 @@ import numpy as np
 from py_trees.common import Status
 
 from behaviors.base import Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
-from behaviors.select import preopen_width
+from behaviors.select import preopen_width, tool_over_bin
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.backends.outcome import read_pick
@@ -296,12 +296,7 @@ class Place(ScriptLeaf):
         self._held_over_bin = False  # the last look during the carry saw the object held above the bin
 
     def _over_bin(self) -> bool:
-        """Whether the tool is above the arm's bin (within its walls, seen from above)."""
-        m, a = self.mission, self.mission.action
-        d = m.cfg.world.dropoff
-        centre = np.asarray(getattr(d, a.arm), float)
-        xy = m.backend.T_world_tcp(a.arm)[:2, 3]
-        return bool(np.all(np.abs(xy - centre) <= 0.5 * np.asarray(d.bin_size[:2], float)))
+        return tool_over_bin(self.mission, self.mission.action.arm)
 
     def _watch_carry(self) -> str:
         """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the

@@ -29,6 +29,8 @@ FAILED_REACH_RADIUS = 0.03
 #: arm's lowest point, as cloud points this far apart [m]
 BIN_LID_GAP = 0.003
 BIN_LID_SPACING = 0.01
+#: corners of a box shape in units of its half extents
+_BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
 
 
 def preopen_width(mission, arm: str, width: float) -> float:
@@ -81,12 +83,18 @@ def lowest_point_z(mission, arm: str) -> float:
         if rg.arm != arm:
             continue
         if rg.shape.kind == "box":
-            corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * np.asarray(rg.shape.size)
-            low = min(low, float(np.min(corners @ T[:3, :3].T[:, 2] + T[2, 3])))
+            low = min(low, float(np.min((_BOX_CORNERS * np.asarray(rg.shape.size)) @ T[2, :3] + T[2, 3])))
         else:  # cylinder or capsule along its z: the ends, less the radius
             r, h = rg.shape.size
             low = min(low, float(T[2, 3] - abs(T[2, 2]) * h - r))
     return low
+
+
+def tool_over_bin(mission, arm: str) -> bool:
+    """Whether ``arm``'s tool is above its bin (within its walls, seen from above)."""
+    d = mission.cfg.world.dropoff
+    xy = mission.backend.T_world_tcp(arm)[:2, 3]
+    return bool(np.all(np.abs(xy - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)))
 
 
 def bin_lid(mission, arm: str) -> np.ndarray:
@@ -94,12 +102,11 @@ def bin_lid(mission, arm: str) -> np.ndarray:
     tool is above the bin (none otherwise). The camera does not see into the bins, and what the arm
     dropped there piles up to just under the tool: a path out of the bin may not go down until it has
     left the bin's footprint."""
+    if not tool_over_bin(mission, arm):
+        return np.zeros((0, 3))
     d = mission.cfg.world.dropoff
     centre = np.asarray(getattr(d, arm), float)
     half = 0.5 * np.asarray(d.bin_size[:2], float)
-    T = mission.backend.T_world_tcp(arm)
-    if np.any(np.abs(T[:2, 3] - centre) > half):
-        return np.zeros((0, 3))
     # The scene octree's leaf holding a lid point may reach one leaf above it.
     col = mission.cfg.planning.collision
     z = lowest_point_z(mission, arm) - col.padding - col.octree_resolution - BIN_LID_GAP
@@ -207,8 +214,7 @@ class SelectPrehensile(JobLeaf):
         reachable = [c for c in candidates if c[1]][: cfg.max_candidates]
         reachable += [c for c in candidates if not c[1]][: cfg.max_unmapped_candidates]
         tried = []
-        lids = {arm: bin_lid(m, arm) for arm in m.tools} if cfg.bin_lid else {}
-        clouds = {arm: np.vstack([cloud, lids[arm]]) if len(lids.get(arm, ())) else cloud for arm in m.tools}
+        clouds = {arm: np.vstack([cloud, bin_lid(m, arm)]) if cfg.bin_lid else cloud for arm in m.tools}
         for _, _, kind, arm, i in reachable:
             p = props.grasps if kind == "grasp" else props.suctions
             score = float(p.score[i])

@@ -264,7 +264,7 @@ mission:
   max_push_candidates: 4
   max_pushes_per_object: 2         # the paper's protocol
   held_radius: 0.10               # [m] the held object's collision box: its points this close to the tool (0.06 left a 17 cm bottle's ends, a basket's far wall out of it: carried into the body or a bin wall)
-  bin_lid: true                    # an approach starting over the arm's bin is planned with a lid 8 mm under the tool's lowest point: it leaves the bin before it goes down (the camera does not see the pile of what was dropped there, which reaches up to the tool)
+  bin_lid: true                    # an approach starting over the arm's bin is planned with a lid over the bin, below the arm's lowest point by the collision padding, one octree leaf and 3 mm: it leaves the bin before it goes down (the camera does not see the pile of what was dropped there, which reaches up to the tool)
   push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
