@@ -374,11 +374,15 @@ class _HandSearch:
                 continue
             ci, ri = np.nonzero(good)
             # A contact is on a rim (the visible surface ends there) unless the object goes on beyond it
-            # in the pad's slab at another depth (then the band just cuts a surface that recedes).
+            # in the pad's slab at another depth, under or over the finger (then the band just cuts a
+            # surface that recedes). Beyond the finger's outer face is another part of the object (the
+            # far side of a ring's hole), not this surface going on.
             slab = valid[ci, ri] & same[ci, 0]
             yy = y[ci, ri]
-            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band)).any(-1)
-            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band)).any(-1)
+            outer = (c[ci, ri] + ho[ci, ri, 0] + t_pad)[:, None]  # the fingers' outer faces, +y and -y of c
+            inner = (c[ci, ri] - ho[ci, ri, 0] - t_pad)[:, None]
+            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band) & (yy >= inner)).any(-1)
+            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band) & (yy <= outer)).any(-1)
             q = self._quality(x[ci, ri], yy, w[ci, 0], obj[ci, ri], ymin[ci, ri], ymax[ci, ri], xa[ci, ri], ya[ci, ri],
                               nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri])
             score, x_lo, x_hi, w_lo, w_hi = q
