@@ -118,6 +118,26 @@ def test_a_small_ring_is_taken_whole_from_the_middle(cfg, rng):
     assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
 
 
+def test_a_ring_wider_than_the_opening_is_taken_by_its_rim(cfg, rng):
+    """A 63 mm ring (5 mm rim, 8 mm high): too wide for the 50 mm stroke, so the pads close across its
+    rim, one finger in the hole. The far side of the hole lies beyond the finger: it is another part
+    of the ring, not the contact's surface going on, so the contacts are rims with level normals."""
+    r_in, r_out, centre = 0.0265, 0.0315, np.array([0.40, 0.05])
+    obs = overhead([ring(r_in, r_out, 0.008, xy=tuple(centre))])
+    g, _, _ = grasps_for(cfg, obs, rng)
+    assert len(g) >= 3
+    # Each closes across the rim: the hand's axis radial, contacts about the rim's width apart, one
+    # inside the hole and one outside, the hand within the opening.
+    mid = g.T_world_tcp[:, :2, 3] - centre
+    radial = mid / np.linalg.norm(mid, axis=1, keepdims=True)
+    y_xy = g.T_world_tcp[:, :2, 1] / np.linalg.norm(g.T_world_tcp[:, :2, 1], axis=1, keepdims=True)
+    assert np.all(np.abs(np.sum(radial * y_xy, axis=1)) > np.cos(np.radians(25.0)))
+    assert np.all(np.abs(np.linalg.norm(mid, axis=1) - 0.5 * (r_in + r_out)) < 0.004)
+    assert np.all(g.contact_width < (r_out - r_in) + 0.006)
+    assert np.all(g.width <= GEOM.max_opening + 1e-12)
+    assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
+
+
 def test_gripper_collision_test_sees_fingers_housing_and_sweep():
     T = np.eye(4)
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # top-down, closing along world -y
