@@ -379,10 +379,10 @@ class _HandSearch:
             # far side of a ring's hole), not this surface going on.
             slab = valid[ci, ri] & same[ci, 0]
             yy = y[ci, ri]
-            outer = (c[ci, ri] + ho[ci, ri, 0] + t_pad)[:, None]  # the fingers' outer faces, +y and -y of c
-            inner = (c[ci, ri] - ho[ci, ri, 0] - t_pad)[:, None]
-            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band) & (yy >= inner)).any(-1)
-            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band) & (yy <= outer)).any(-1)
+            face_hi = (c[ci, ri] + ho[ci, ri, 0] + t_pad)[:, None]  # outer faces of the +y and -y fingers
+            face_lo = (c[ci, ri] - ho[ci, ri, 0] - t_pad)[:, None]
+            rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band) & (yy >= face_lo)).any(-1)
+            rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band) & (yy <= face_hi)).any(-1)
             q = self._quality(x[ci, ri], yy, w[ci, 0], obj[ci, ri], ymin[ci, ri], ymax[ci, ri], xa[ci, ri], ya[ci, ri],
                               nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri])
             score, x_lo, x_hi, w_lo, w_hi = q
