@@ -984,6 +984,7 @@ class SensorConfig:
 # Lengths [m], angles [deg] only where the key ends in _deg, scores in [0, 1].
 SegmentationMethod = Literal["euclidean", "depth_edges", "oracle"]
 SuctionMethod = Literal["seal", "normal_std"]
+CupAxis = Literal["rim", "normal"]
 
 
 @dataclass(frozen=True)
@@ -1133,7 +1134,7 @@ class SuctionProposalConfig:
     nms_angle_deg: float  # [deg] non-maximum suppression angle between approach axes
     max_proposals: int  # [-] at most this many after NMS (best first)
     edge_margin: float = 0.003  # [m] proposals only where a ring this much wider than the cup also lies on the face (the lip keeps clear of its edge)
-    cup_axis: str = "rim"  # rim: the cup points along the fitted rim plane's normal M; normal: along the point's normal M1 (the paper's suction direction)
+    cup_axis: CupAxis = "rim"  # rim: the cup points along the fitted rim plane's normal M; normal: along the point's normal M1 (the paper's suction direction)
     max_lever: float = 0.025  # [m] a suction farther than this from its object's centroid (horizontally) is dropped: the weight's moment about a 10 mm cup peels it off (0: keep all)
 
     def __post_init__(self):
@@ -1151,7 +1152,6 @@ class SuctionProposalConfig:
         _check(0.0 <= self.approach_distance <= 0.2, "approach_distance", f"must be in [0, 0.2] m, got {self.approach_distance}")
         _check(0.0 <= self.nms_distance <= 0.2, "nms_distance", f"must be in [0, 0.2] m, got {self.nms_distance}")
         _check(0.0 <= self.edge_margin <= 0.02, "edge_margin", f"must be in [0, 0.02] m (0: none), got {self.edge_margin}")
-        _check(self.cup_axis in ("rim", "normal"), "cup_axis", f"must be one of rim, normal, got {self.cup_axis!r}")
         _check(0.0 <= self.max_lever <= 0.5, "max_lever", f"must be in [0, 0.5] m (0: no limit), got {self.max_lever}")
         _check(1 <= self.max_proposals <= 100000, "max_proposals", f"must be in [1, 100000], got {self.max_proposals}")
 
