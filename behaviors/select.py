@@ -29,8 +29,6 @@ FAILED_REACH_RADIUS = 0.03
 #: arm's lowest point, as cloud points this far apart [m]
 BIN_LID_GAP = 0.003
 BIN_LID_SPACING = 0.01
-#: corners of a box shape in units of its half extents
-_BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
 
 
 def preopen_width(mission, arm: str, width: float) -> float:
@@ -77,17 +75,7 @@ class PushAction:
 
 def lowest_point_z(mission, arm: str) -> float:
     """[m] world height of the lowest point of ``arm``'s collision shapes where the arm is now."""
-    shapes = mission.shape_set
-    low = np.inf
-    for T, rg in zip(shapes.world_poses(mission.q_full()), shapes.shapes):
-        if rg.arm != arm:
-            continue
-        if rg.shape.kind == "box":
-            low = min(low, float(np.min((_BOX_CORNERS * np.asarray(rg.shape.size)) @ T[2, :3] + T[2, 3])))
-        else:  # cylinder or capsule along its z: the ends, less the radius
-            r, h = rg.shape.size
-            low = min(low, float(T[2, 3] - abs(T[2, 2]) * h - r))
-    return low
+    return mission.shape_set.lowest_z(mission.q_full(), arm)
 
 
 def tool_over_bin(mission, arm: str) -> bool:

@@ -59,6 +59,10 @@ def add_robot_geometries(robot: RobotModel, gm: pin.GeometryModel, shapes: list[
     return ids
 
 
+#: corners of a box shape in units of its half extents
+_BOX_CORNERS = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+
+
 class ShapeSet:
     """The robot's shapes as segments with radii (capsules, cylinders) and oriented boxes, for numpy queries."""
 
@@ -72,6 +76,19 @@ class ShapeSet:
         """``T_world_shape`` of every shape at the full configuration ``q``."""
         pin.framesForwardKinematics(self.robot.model, self._data, np.asarray(q, float))
         return [self._data.oMf[f].homogeneous @ s.shape.T_link_shape for f, s in zip(self._frame_ids, self.shapes)]
+
+    def lowest_z(self, q: np.ndarray, arm: str) -> float:
+        """[m] world height of the lowest point of ``arm``'s shapes at the full configuration ``q``."""
+        low = np.inf
+        for T, rg in zip(self.world_poses(q), self.shapes):
+            if rg.arm != arm:
+                continue
+            if rg.shape.kind == "box":
+                low = min(low, float(np.min((_BOX_CORNERS * np.asarray(rg.shape.size)) @ T[2, :3] + T[2, 3])))
+            else:  # cylinder or capsule along its z: the ends, less the radius
+                r, h = rg.shape.size
+                low = min(low, float(T[2, 3] - abs(T[2, 2]) * h - r))
+        return low
 
     def near_mask(self, points: np.ndarray, q: np.ndarray, margin: float) -> np.ndarray:
         """(N,) True for the points within ``margin`` [m] of any robot shape at ``q``."""
