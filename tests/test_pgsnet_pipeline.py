@@ -131,7 +131,11 @@ def test_train_cli_trains_resumes_and_rejects_bad_input(tiny, capsys):
     for argv, needle in ((["train", "grasp", "--data", tiny["data"], "--out", out], "valid: prehensile, segmentation"),
                          (["train", "prehensile", "--data", tiny["root"] / "none", "--out", out], "--data"),
                          (["train", "prehensile", "--data", tiny["data"], "--out", out, "--device", "tpu"], "valid: cpu, cuda"),
-                         (["train", "prehensile", "--data", tiny["data"], "--out", out, "--iterations", 0], "--iterations")):
+                         (["train", "prehensile", "--data", tiny["data"], "--out", out, "--iterations", 0], "--iterations"),
+                         (["train", "segmentation", "--data", tiny["data"], "--out", tiny["root"] / "ft", "--config", tiny["cfg"],
+                           "--init", "shipped"], "does not fit the configured segmentation network"),
+                         (["train", "prehensile", "--data", tiny["data"], "--out", tiny["root"] / "ft",
+                           "--init", out / "segmentation.pt"], "not a prehensile model")):
         code, _, err = run(capsys, *argv)
         assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
 

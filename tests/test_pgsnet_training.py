@@ -13,7 +13,9 @@ from perception.pgsnet.dataset import (
     PrehensileDataset, SampleFormatError, SegmentationDataset, read_sample, rotate_about_z, split_files, write_sample)
 from perception.pgsnet.scorer import load_models
 from perception.pgsnet.synthetic import synthetic_sample, tiny_network_config
-from perception.pgsnet.train import TrainingError, load_model, train_prehensile, train_segmentation
+from perception.pgsnet.scorer import SHIPPED_WEIGHTS
+from perception.pgsnet.train import (
+    TrainingError, build_model, init_weights, load_model, train_prehensile, train_segmentation)
 
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -147,3 +149,32 @@ def test_bad_device_and_missing_data(tmp_path, tiny, data_dir):
         train_segmentation(tmp_path / "empty", tmp_path / "y", tiny, progress=False)
     with pytest.raises(FileNotFoundError, match="prehensile.pt"):
         load_models(tmp_path)
+
+
+def test_fine_tuning_starts_from_the_given_weights_and_rejects_misfits(data_dir, tmp_path, tiny):
+    first = train_prehensile(data_dir, tmp_path / "a", tiny, device="cpu", seed=3, progress=False)
+    trained, _, _ = load_model(tmp_path / "a" / "prehensile.pt")
+    fresh = build_model("prehensile", tiny)
+    assert any(not torch.equal(v, trained.state_dict()[k]) for k, v in fresh.state_dict().items())
+    init_weights(fresh, "prehensile", tmp_path / "a" / "prehensile.pt")
+    assert all(torch.equal(v, trained.state_dict()[k]) for k, v in fresh.state_dict().items())
+    # a fine-tuning run records where it started and goes on from the first run's end: after its
+    # first step the validation loss is already below the first run's after all four
+    tuned = train_prehensile(data_dir, tmp_path / "b", tiny, device="cpu", seed=3, progress=False,
+                             init=tmp_path / "a" / "prehensile.pt")
+    _, _, info = load_model(tmp_path / "b" / "prehensile.pt")
+    assert info["init"] == str(tmp_path / "a" / "prehensile.pt") and tuned["iterations"] == 4
+    val = {r: [float(x["val_total"]) for x in csv.DictReader(open(tmp_path / r / "metrics_prehensile.csv"))] for r in "ab"}
+    assert val["b"][0] < val["a"][-1] == pytest.approx(first["val"]["total"], rel=1e-4)
+    # misfits are one-line errors naming the file
+    with pytest.raises(TrainingError, match="not a segmentation model") as e:
+        init_weights(build_model("segmentation", tiny), "segmentation", tmp_path / "a" / "prehensile.pt")
+    assert "\n" not in str(e.value)
+    with pytest.raises(TrainingError, match="does not fit the configured prehensile network") as e:
+        init_weights(build_model("prehensile", tiny), "prehensile", SHIPPED_WEIGHTS / "prehensile.pt")
+    assert "\n" not in str(e.value)
+    with pytest.raises(TrainingError, match="is not a file"):
+        init_weights(fresh, "prehensile", tmp_path / "missing.pt")
+    (tmp_path / "junk.pt").write_bytes(b"not a model")
+    with pytest.raises(TrainingError, match="not a PGS model file"):
+        init_weights(fresh, "prehensile", tmp_path / "junk.pt")

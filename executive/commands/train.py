@@ -4,7 +4,9 @@ Wraps ``perception.pgsnet.train``: a progress bar, checkpoints every ``checkpoin
 each epoch (a second call with the same ``--out`` resumes), ``metrics_<kind>.csv``, ``loss_<kind>.png``
 and the model ``<kind>.pt`` that ``--scorer learned --model DIR`` and ``pgs eval --model DIR`` load.
 ``--data`` is a directory built by ``pgs dataset`` (its ``train/`` split is used) or any directory of
-``.npz`` samples.
+``.npz`` samples. ``--init FILE`` starts from a trained model's weights instead of random ones
+(``--init shipped``: the shipped weights), to fine-tune on one's own scenes; a checkpoint in ``--out``
+still wins, so an interrupted fine-tuning resumes.
 """
 
 from __future__ import annotations
@@ -42,10 +44,15 @@ def cmd_train(args) -> int:
     if args.device is not None and args.device not in ("cpu", "cuda"):
         raise UsageError(f"--device: {args.device!r} is not valid (valid: cpu, cuda)")
     data = training_files_dir(args.data)
+    init = args.init
+    if init == "shipped":
+        from perception.pgsnet.scorer import SHIPPED_WEIGHTS
+
+        init = Path(SHIPPED_WEIGHTS) / f"{args.kind}.pt"
     fn = train_prehensile if args.kind == "prehensile" else train_segmentation
     try:
         summary = fn(data, args.out, cfg, device=args.device, seed=args.seed, progress=not args.quiet,
-                     iterations=args.iterations)
+                     iterations=args.iterations, init=init)
     except (TrainingError, SampleFormatError) as e:
         raise UsageError(str(e)) from None
     val = summary.get("val", {})
@@ -62,5 +69,7 @@ def register(sub) -> None:
     p.add_argument("--data", type=Path, required=True, help="data set directory (pgs dataset) or a directory of .npz samples")
     p.add_argument("--device", default=None, help="cpu | cuda (default: network.device)")
     p.add_argument("--iterations", type=int, default=None, help="optimizer steps in all (default: the config's)")
+    p.add_argument("--init", default=None, metavar="FILE",
+                   help="start from this model file's weights (shipped: the shipped weights); default random")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)

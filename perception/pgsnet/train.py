@@ -6,6 +6,9 @@ optimizer steps. Files written under ``out_dir``:
 
 - ``checkpoint_<kind>.pt``: model, optimizer, scheduler, step, epoch, RNG states (every
   ``checkpoint_every`` steps and each epoch); a later call with the same ``out_dir`` resumes from it.
+  Without a checkpoint, ``init`` (a ``<kind>.pt`` model file, e.g. the shipped weights) gives the
+  starting weights instead of a random initialization: fine-tuning, with a fresh optimizer and
+  step count.
 - ``metrics_<kind>.csv``: one row per epoch (step, lr, each loss term on train and validation, time).
 - ``loss_<kind>.png``: the loss curves.
 - ``<kind>.pt``: the trained model (weights + the network config that shapes it), what
@@ -275,7 +278,27 @@ def _datasets(kind: str, data_dir, ncfg: NetworkConfig, tcfg, seed: int):
     return mk(train_files), (mk(val_files) if val_files else None), None
 
 
-def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations):
+def init_weights(model: torch.nn.Module, kind: str, path: str | Path) -> None:
+    """Load the weights of the model file ``path`` (:func:`save_model`) into ``model`` of ``kind``;
+    :class:`TrainingError` (one line) when the file is not such a model or its tensors do not fit."""
+    path = Path(path)
+    if not path.is_file():
+        raise TrainingError(f"--init: {path} is not a file (valid: a {kind}.pt written by pgs train)")
+    try:
+        blob = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # noqa: BLE001 - a file torch cannot read is bad input
+        raise TrainingError(f"--init: {path} is not a PGS model file ({type(e).__name__})") from None
+    if not isinstance(blob, dict) or blob.get("format") != MODEL_FORMAT or blob.get("kind") != kind:
+        found = blob.get("kind") if isinstance(blob, dict) else None
+        raise TrainingError(f"--init: {path} is not a {kind} model (kind {found!r}; valid: a {kind}.pt written by pgs train)")
+    try:
+        model.load_state_dict(blob["state_dict"])
+    except RuntimeError as e:
+        first = str(e).splitlines()[1].strip() if len(str(e).splitlines()) > 1 else str(e)
+        raise TrainingError(f"--init: {path} does not fit the configured {kind} network ({first.rstrip('.')})") from None
+
+
+def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations, init=None):
     ncfg = network_config(cfg)
     tcfg = ncfg.train_prehensile if kind == "prehensile" else ncfg.train_segmentation
     if iterations is not None:
@@ -284,17 +307,23 @@ def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations
     seed_everything(seed)
     train_ds, val_ds, collate = _datasets(kind, data_dir, ncfg, tcfg, seed)
     model = build_model(kind, ncfg)
+    info = {"data": str(data_dir), "device": dev.type}
+    if init is not None:
+        init_weights(model, kind, init)  # a checkpoint in out_dir, if any, then overrides it (resume)
+        info["init"] = str(init)
     return fit(kind, model, train_ds, val_ds, collate, tcfg, ncfg.loss, Path(out_dir), dev, seed, progress,
-               ncfg, {"data": str(data_dir), "device": dev.type})
+               ncfg, info)
 
 
 def train_prehensile(data_dir, out_dir, cfg, device: str | None = None, seed: int = 0, progress: bool = True,
-                     iterations: int | None = None) -> dict:
-    """Train the grasp + suction PointNet++ on ``data_dir``'s samples; writes ``out_dir/prehensile.pt``."""
-    return _train("prehensile", data_dir, out_dir, cfg, device, seed, progress, iterations)
+                     iterations: int | None = None, init: str | Path | None = None) -> dict:
+    """Train the grasp + suction PointNet++ on ``data_dir``'s samples (from ``init``'s weights, if
+    given); writes ``out_dir/prehensile.pt``."""
+    return _train("prehensile", data_dir, out_dir, cfg, device, seed, progress, iterations, init)
 
 
 def train_segmentation(data_dir, out_dir, cfg, device: str | None = None, seed: int = 0, progress: bool = True,
-                       iterations: int | None = None) -> dict:
-    """Train the segmentation U-Net on ``data_dir``'s samples; writes ``out_dir/segmentation.pt``."""
-    return _train("segmentation", data_dir, out_dir, cfg, device, seed, progress, iterations)
+                       iterations: int | None = None, init: str | Path | None = None) -> dict:
+    """Train the segmentation U-Net on ``data_dir``'s samples (from ``init``'s weights, if given);
+    writes ``out_dir/segmentation.pt``."""
+    return _train("segmentation", data_dir, out_dir, cfg, device, seed, progress, iterations, init)
