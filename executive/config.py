@@ -79,9 +79,20 @@ class RobotConfig:
         _check(0.0 < self.gripper_force <= 20.0, "gripper_force", f"must be in (0, 20] N (ABB's maximum), got {self.gripper_force}")
 
 
+#: [m] The robot's toe plate (robot/yumi/yumi.yaml) ends at x = 0.135 in front of the robot; the
+#: clearing area starts 5 mm beyond it, whatever the table under the robot is.
+CLEARING_NEAR_X = 0.14
+
+
 @dataclass(frozen=True)
 class TableConfig:
-    """The clearing table: its top is z = 0 of the world."""
+    """The clearing table: its top is z = 0 of the world.
+
+    ``size`` and ``center`` are the table as given (INTERFACES.md); the robot stands on it. The
+    clearing area (:attr:`x_range`, :attr:`y_range`) is the part in front of the robot's toe plate:
+    a table whose near edge lies under the robot (x < :data:`CLEARING_NEAR_X`) is cleared from the
+    toe plate on.
+    """
 
     size: tuple[float, float]  # [m] extents along world x, y
     center: tuple[float, float]  # [m] centre in world x, y
@@ -91,13 +102,16 @@ class TableConfig:
     def __post_init__(self):
         _check(len(self.size) == 2 and all(0.1 <= s <= 3.0 for s in self.size), "size", f"needs 2 extents in [0.1, 3.0] m, got {list(self.size)}")
         _check(len(self.center) == 2, "center", f"needs 2 values [x, y], got {list(self.center)}")
-        _check(self.center[0] - self.size[0] / 2 >= 0.14, "center", "the table's near edge must clear the robot's toe plate (x >= 0.14 m)")
+        far = self.center[0] + self.size[0] / 2
+        _check(far >= CLEARING_NEAR_X + 0.1, "center",
+               f"the table's far edge (x = {far:.3f} m) must lie at least 0.1 m beyond the robot's toe plate (x >= {CLEARING_NEAR_X + 0.1:.2f} m)")
         _check(0.005 <= self.thickness <= 0.2, "thickness", f"must be in [0.005, 0.2] m, got {self.thickness}")
         _check(0.05 <= self.friction <= 2.0, "friction", f"must be in [0.05, 2.0], got {self.friction}")
 
     @property
     def x_range(self) -> tuple[float, float]:
-        return (self.center[0] - self.size[0] / 2, self.center[0] + self.size[0] / 2)
+        """The clearing area along world x [m]: the table from the robot's toe plate on."""
+        return (max(self.center[0] - self.size[0] / 2, CLEARING_NEAR_X), self.center[0] + self.size[0] / 2)
 
     @property
     def y_range(self) -> tuple[float, float]:

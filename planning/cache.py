@@ -10,7 +10,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import tempfile
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -32,15 +34,23 @@ def planning_cache_path(name: str) -> Path:
     return path
 
 
-def load_or_build_npz(path: Path, build: Callable[[], dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-    """The arrays stored at ``path``, or ``build()``'s, written atomically there first."""
+def load_or_build_npz(path: Path, build: Callable[[], dict[str, np.ndarray]], what: str = "") -> dict[str, np.ndarray]:
+    """The arrays stored at ``path``, or ``build()``'s, written atomically there first. A build (a
+    minute or more: the first run with a new table, robot or planning config) is announced on a
+    terminal's stderr as ``what``."""
     if path.exists():
         try:
             with np.load(path) as f:
                 return {k: f[k] for k in f.files}
         except (OSError, ValueError, EOFError):
             pass  # a broken file is rebuilt
+    tell = bool(what) and sys.stderr.isatty()
+    if tell:
+        print(f"pgs: building {what} (once for this robot and config; cached in {path.parent}) ...", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
     arrays = build()
+    if tell:
+        print(f"pgs: built {what} in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     with tempfile.NamedTemporaryFile(dir=path.parent, delete=False, suffix=".tmp.npz") as f:
         np.savez_compressed(f, **arrays)
     os.replace(f.name, path)

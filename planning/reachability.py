@@ -224,7 +224,7 @@ class ReachabilityMap:
             return {"reachable": np.packbits(m.reachable_cells.reshape(-1)), "seeds": m.seeds.reshape(-1, 7),
                     "build_s": np.array(m.build_s)}
 
-        a = load_or_build_npz(path, build)
+        a = load_or_build_npz(path, build, f"the {arm} arm's reachability map")
         if "map" in built:
             return built["map"]
         grid = MapGrid.from_config(cfg, tool_kind)

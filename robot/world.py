@@ -87,7 +87,7 @@ def build_world_spec(cfg: PgsConfig, desc: RobotDescription | None = None) -> mu
     # sank 3 mm); its solref/solimp win over the objects' when mixed.
     top.solref, top.solimp, top.solmix = np.array([0.004, 1.0]), np.array([0.95, 0.99, 0.001, 0.5, 2.0]), 1000.0
     # The clearing area, drawn on the table top (visual only).
-    _box(wb, "clearing_area", [t.center[0], t.center[1], 0.0002], [t.size[0] / 2, t.size[1] / 2, 0.0002],
+    _box(wb, "clearing_area", [(x0 + x1) / 2, (y0 + y1) / 2, 0.0002], [(x1 - x0) / 2, (y1 - y0) / 2, 0.0002],
          [0.82, 0.8, 0.74, 1.0], contype=0, conaffinity=0, group=1)
 
     d = cfg.world.dropoff

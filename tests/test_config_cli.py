@@ -18,7 +18,7 @@ BAD_CONFIGS = [
     ("robot: {tools: {left: hammer}}\n", "robot.tools.left: 'hammer' is not valid (valid: gripper, suction)"),
     ("robot: {gripper_force: 35}\n", "robot.gripper_force: must be in (0, 20] N"),
     ("world: {table: {size: [0.5]}}\n", "world.table.size: expected 2 values, got 1"),
-    ("world: {table: {center: [0.0, 0.0]}}\n", "world.table.center: the table's near edge must clear"),
+    ("world: {table: {center: [0.0, 0.0]}}\n", "world.table.center: the table's far edge (x = 0.180 m) must lie at least 0.1 m beyond"),
     ("world: {camera: {fovy_deg: wide}}\n", "world.camera.fovy_deg: expected a number, got 'wide'"),
     ("planning: {planner: {name: Dijkstra}}\n", "planning.planner.name: 'Dijkstra' is not valid (valid: RRTConnect,"),
     ("planning: {ik: {solver: trac_ik}}\n", "planning.ik.solver: 'trac_ik' is not valid (valid: placo, pinocchio)"),

@@ -11,6 +11,7 @@ import pytest
 import trimesh
 import yaml
 
+from executive.config import CLEARING_NEAR_X
 from executive.cli import main
 from robot.meshes import load_mesh_file
 from robot.scene import SceneError, load_scene, save_scene
@@ -122,6 +123,23 @@ def test_scene_table_is_used_for_the_off_table_check(tmp_path):
     data["objects"][0]["pose"] = {"xyz": [1.1, 0.0, 0.015]}  # off the shipped table, on this one
     scene = load_scene(write(tmp_path, data))
     assert scene.table.size == (1.0, 1.4) and scene.table.center == (0.7, 0.0)
+
+
+def test_a_table_the_robot_stands_on_is_cleared_from_the_toe_plate_on(tmp_path):
+    """INTERFACES.md's example table (0.7 x 1.4 m about x = 0.45) reaches under the robot (near edge
+    x = 0.10): it loads as given, and its clearing area starts in front of the toe plate."""
+    data = copy.deepcopy(BASE)
+    data["table"] = {"size": [0.7, 1.4], "center": [0.45, 0.0]}
+    scene = load_scene(write(tmp_path, data))
+    assert scene.table.size == (0.7, 1.4) and scene.table.center == (0.45, 0.0)
+    assert scene.table.x_range == pytest.approx((CLEARING_NEAR_X, 0.80)) and scene.table.y_range == pytest.approx((-0.7, 0.7))
+    data["objects"][0]["pose"] = {"xyz": [0.12, 0.0, 0.015]}  # on the table, but on the robot's toe plate
+    with pytest.raises(SceneError, match=r"box_1.*off the table.*outside x \[0.140"):
+        load_scene(write(tmp_path, data))
+    data["table"] = {"size": [0.2, 1.4], "center": [0.12, 0.0]}  # ends 8 cm in front of the robot
+    with pytest.raises(SceneError, match="far edge .* at least 0.1 m beyond the robot's toe plate") as e:
+        load_scene(write(tmp_path, data))
+    assert "\n" not in str(e.value)
 
 
 def test_mesh_entries_relative_to_the_file_hull_and_coacd(tmp_path, monkeypatch):

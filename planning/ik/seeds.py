@@ -121,5 +121,5 @@ class SeedLibrary:
             return {"q": lib.q.astype(f32), "position": lib.position.astype(f32), "approach": lib.approach.astype(f32),
                     "shoulder": lib.shoulder}
 
-        a = load_or_build_npz(path, build)
+        a = load_or_build_npz(path, build, f"the {arm} arm's IK seed library")
         return cls(arm, a["q"], a["position"], a["approach"], a["shoulder"])
