@@ -544,6 +544,11 @@ class InferenceConfig:
     nms_distance_m: float  # [m] proposals closer than this to a better one are dropped
     nms_angle_rad: float  # [rad] ... when their approach axes are also within this angle
     num_threads: int  # torch CPU threads (0: leave torch's default)
+    #: the executive's grasps (LearnedScorer.score) are tested against the observed cloud and the
+    #: table as the analytic ones are (fingers, housing, approach sweep): GraspNet's model-free
+    #: collision detector; the raw network output (``predict``) is not
+    collision_check: bool = True
+    collision_pool: int = 3  # with the check, NMS keeps this x max_grasps and the first max_grasps free ones stay
 
     def __post_init__(self):
         for name in ("grasp_threshold", "suction_threshold"):
@@ -555,6 +560,8 @@ class InferenceConfig:
         _check(0.0 <= self.nms_distance_m <= 0.5, "nms_distance_m", f"must be in [0, 0.5] m, got {self.nms_distance_m}")
         _check(0.0 <= self.nms_angle_rad <= 3.1416, "nms_angle_rad", f"must be in [0, pi] rad, got {self.nms_angle_rad}")
         _check(0 <= self.num_threads <= 256, "num_threads", f"must be in [0, 256], got {self.num_threads}")
+        _check(isinstance(self.collision_check, bool), "collision_check", f"must be true or false, got {self.collision_check!r}")
+        _check(1 <= self.collision_pool <= 20, "collision_pool", f"must be in [1, 20], got {self.collision_pool}")
 
 
 @dataclass(frozen=True)

@@ -280,17 +280,47 @@ def propose_grasps(
         return GraspProposals.empty()
 
     # Whole-hand checks on the survivors: table under every low corner, housing + approach sweep.
-    corners = np.stack([geom.low_corners(o) for o in opening])  # (n, 12, 3) TCP frame
-    corners_w = np.einsum("nij,nkj->nki", T[:, :3, :3], corners) + T[:, None, :3, 3]
-    above = np.all(corners_w @ n_up - table_offset >= cfg.table_clearance - 1e-9, axis=1)
-    keep = above & (score >= cfg.min_score)
-    # The housing is big: a coarser cloud (at least 5 mm voxels) is precise enough there and much faster.
-    coarse = voxel_downsample(coll_pts, max(cfg.collision_voxel, _HOUSING_VOXEL))[0]
-    keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(coarse), coarse, geom,
-                                       cfg.approach_distance, fingers=False)
+    keep = score >= cfg.min_score
+    keep[keep] = whole_hand_free(T[keep], opening[keep], coll_pts, n_up, table_offset, cfg, geom)
     T, opening, cw, score, inst, contacts = T[keep], opening[keep], cw[keep], score[keep], inst[keep], contacts[keep]
     order = pose_nms(T, score, cfg.nms_distance, np.radians(cfg.nms_angle_deg), symmetric_z=True, max_keep=cfg.max_proposals)
     return GraspProposals(T[order], opening[order], cw[order], score[order], inst[order], contacts[order])
+
+
+def whole_hand_free(
+    T_world_tcp: np.ndarray,
+    opening: np.ndarray,
+    points: np.ndarray,
+    table_normal: np.ndarray,
+    table_offset: float,
+    cfg: GraspProposalConfig,
+    geom: GripperGeometry,
+    point_labels: np.ndarray | None = None,
+    grasp_labels: np.ndarray | None = None,
+) -> np.ndarray:
+    """(N,) bool: which hands at ``opening`` (N,) [m] keep every low corner ``cfg.table_clearance``
+    above the table plane ``n . x = c`` and have their housing and its approach sweep clear of the
+    object ``points`` (M, 3) [m] (on voxels of at least 5 mm). With ``point_labels`` (M,) and
+    ``grasp_labels`` (N,) the fingers are tested on ``points`` too, a point of another object between
+    the pads colliding (for hands the contact search did not build: the learned scorer's)."""
+    T = np.asarray(T_world_tcp, dtype=float)
+    opening = np.asarray(opening, dtype=float)
+    if len(T) == 0:
+        return np.zeros(0, dtype=bool)
+    corners = np.stack([geom.low_corners(o) for o in opening])  # (n, 12, 3) TCP frame
+    corners_w = np.einsum("nij,nkj->nki", T[:, :3, :3], corners) + T[:, None, :3, 3]
+    keep = np.all(corners_w @ np.asarray(table_normal, float) - table_offset >= cfg.table_clearance - 1e-9, axis=1)
+    if len(points) == 0:
+        return keep
+    if point_labels is not None and keep.any():
+        keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(points), points, geom, cfg.approach_distance,
+                                           housing=False, point_labels=point_labels, grasp_labels=np.asarray(grasp_labels)[keep])
+    if keep.any():
+        # The housing is big: a coarser cloud (at least 5 mm voxels) is precise enough there and much faster.
+        coarse = voxel_downsample(points, max(cfg.collision_voxel, _HOUSING_VOXEL))[0]
+        keep[keep] = ~gripper_in_collision(T[keep], opening[keep], cKDTree(coarse), coarse, geom,
+                                           cfg.approach_distance, fingers=False)
+    return keep
 
 
 class _HandSearch:

@@ -23,6 +23,8 @@ BAD_CONFIGS = [
     ("planning: {planner: {name: Dijkstra}}\n", "planning.planner.name: 'Dijkstra' is not valid (valid: RRTConnect,"),
     ("planning: {ik: {solver: trac_ik}}\n", "planning.ik.solver: 'trac_ik' is not valid (valid: placo, pinocchio)"),
     ("robot: {home: {left: [0, 1]}}\n", "robot.home.left: needs 7 joint values, got 2"),
+    ("network: {inference: {collision_pool: 0}}\n", "network.inference.collision_pool: must be in [1, 20], got 0"),
+    ("network: {inference: {collision_check: maybe}}\n", "network.inference.collision_check:"),
     ("sensors: {}\n", "sensors: unknown key (valid: robot, world, sim, planning, limits"),  # later sections follow
     ("- just\n- a list\n", "expected a mapping of sections"),
     ("robot: {backend: [unclosed\n", "not valid YAML at line"),

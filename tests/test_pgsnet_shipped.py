@@ -85,3 +85,33 @@ def test_a_directory_without_models_is_one_line(cfg, tmp_path):
     with pytest.raises(ModelLoadError) as e:
         LearnedScorer.load(cfg, tmp_path)
     assert "\n" not in str(e.value) and PREHENSILE_FILE in str(e.value)
+
+
+def test_the_executives_learned_grasps_are_the_network_grasps_whose_hand_clears_the_scene(scorer, observation, cfg):
+    """With ``network.inference.collision_check`` the executive gets, in the network's order, the
+    grasps whose whole hand clears the observed objects and the table; without it, some of the
+    network's grasps put a finger or the housing in what the sensor sees."""
+    import dataclasses
+
+    from perception.grasp_proposals import whole_hand_free
+    from perception.geometry import voxel_downsample
+    from perception.segmentation import TABLE
+
+    obs, _ = observation
+    seg = scorer.segment(obs)
+    checked = scorer.score(obs, segmentation=seg).grasps
+    raw_scorer = LearnedScorer(scorer.models, dataclasses.replace(scorer.inference, collision_check=False), "cpu", cfg)
+    raw = raw_scorer.score(obs, segmentation=seg).grasps
+    gcfg = cfg.proposals.grasp
+    off = seg.labels != TABLE  # the learned segmentation labels the cloud (no image voxels)
+    assert seg.dense_points is None
+    obj, lab, _ = voxel_downsample(np.asarray(obs.points)[off], gcfg.collision_voxel, seg.labels[off])
+    free = whole_hand_free(raw.T_world_tcp, raw.width, obj, seg.table_normal, seg.table_offset, gcfg, scorer.rules.gripper, lab, raw.instance)
+    assert 0 < free.sum() < len(raw)  # the network alone proposes colliding hands here
+    assert np.all(whole_hand_free(checked.T_world_tcp, checked.width, obj, seg.table_normal, seg.table_offset, gcfg,
+                                  scorer.rules.gripper, lab, checked.instance))
+    # the free ones of the unchecked list come first in the checked one, in the same order (the check
+    # draws on a pool 3x as deep, so it can hold more)
+    n = int(free.sum())
+    assert len(checked) >= n
+    np.testing.assert_allclose(checked.T_world_tcp[:n], raw.T_world_tcp[free], atol=1e-9)

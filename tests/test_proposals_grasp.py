@@ -4,7 +4,7 @@ stroke, pens across their axis, fingers clear of neighbours and of the table; NM
 import numpy as np
 import pytest
 
-from perception.grasp_proposals import footprint_centres, gripper_in_collision, propose_grasps
+from perception.grasp_proposals import footprint_centres, gripper_in_collision, propose_grasps, whole_hand_free
 from perception.nms import pose_nms
 from perception.normals import estimate_normals
 from perception.segmentation import euclidean_segmentation
@@ -175,3 +175,34 @@ def test_nms_removes_near_duplicates_and_keeps_distinct_grasps():
     keep_asym = pose_nms(T, scores, 0.03, np.radians(30.0), symmetric_z=False)
     assert keep_asym.tolist() == [2, 3, 4, 5]
     assert pose_nms(T, scores, 0.0, np.radians(30.0)).tolist() == list(np.argsort(-scores))
+
+
+def test_whole_hand_test_drops_fingers_in_an_object_and_tips_under_the_table(cfg):
+    """A 30 mm cube's surface samples (what a scorer that builds no hands itself tests them on): a
+    top-down hand across it clears it opened to 40 mm and collides closed to 20 mm (a finger inside);
+    a finger of another object between the pads collides; the same hand 5 mm lower has its tips under
+    the table."""
+    gcfg = cfg.proposals.grasp
+    cube = box((0.03, 0.03, 0.03), xy=(0.40, 0.0))
+    pts, _ = trimesh_samples(cube, 4000)
+    labels = np.zeros(len(pts), np.int64)
+
+    def hand(z):
+        T = np.eye(4)
+        T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # top-down (rpy [pi, 0, 0]): closing along world y
+        T[:3, 3] = (0.40, 0.0, z)
+        return T
+
+    z_ok = 0.02 + GEOM.tip_z  # TCP z = approach (down): fingertips 10 mm below the cube's top, 20 mm above the table
+    T = np.stack([hand(z_ok), hand(z_ok), hand(z_ok - 0.026)])
+    free = whole_hand_free(T, np.array([0.04, 0.02, 0.04]), pts, np.array([0, 0, 1.0]), 0.0, gcfg, GEOM, labels, np.zeros(3, np.int64))
+    assert free.tolist() == [True, False, False]
+    # the cube labelled as another object than the grasp's: it now collides between the pads
+    assert not whole_hand_free(T[:1], np.array([0.04]), pts, np.array([0, 0, 1.0]), 0.0, gcfg, GEOM, labels, np.ones(1, np.int64))[0]
+
+
+def trimesh_samples(mesh, n):
+    import trimesh
+
+    p, face = trimesh.sample.sample_surface_even(mesh, n, seed=0)
+    return np.asarray(p), mesh.face_normals[face]

@@ -30,7 +30,8 @@ from scipy.ndimage import binary_dilation, maximum_filter, minimum_filter
 from scipy.spatial import cKDTree
 
 from executive.config import NetworkConfig, PgsConfig
-from perception.grasp_proposals import GraspProposals
+from perception.grasp_proposals import GraspProposals, whole_hand_free
+from perception.geometry import voxel_downsample
 from perception.observation import Observation
 from perception.scorer import AnalyticScorer, Proposals, Reachable, Scorer, as_observation, within_lever
 from perception.segmentation import TABLE, Instance, Segmentation, table_mask
@@ -173,10 +174,11 @@ class LearnedScorer(Scorer):
 
     # -- prehensile ---------------------------------------------------------------------------
     @torch.inference_mode()
-    def prehensile(self, cloud: np.ndarray) -> dict:
+    def prehensile(self, cloud: np.ndarray, grasp_pool: int = 1) -> dict:
         """Decoded, NMS-thinned grasps and suctions of a world cloud (N, 3) [m], best first, with the
         index of the cloud point that proposed each (``*_points``) and every point's suction
-        confidence (``point_suction``, (N,))."""
+        confidence (``point_suction``, (N,)). ``grasp_pool`` x ``max_grasps`` grasps are kept (for a
+        later test that drops some)."""
         m, ncfg, inf = self.models.prehensile, self.models.prehensile_cfg, self.inference
         cloud = np.ascontiguousarray(cloud, dtype=np.float32)
         t0 = time.perf_counter()
@@ -186,7 +188,7 @@ class LearnedScorer(Scorer):
         t2 = time.perf_counter()
         g = decode_grasps(out, cloud, self.coding, inf.grasp_threshold)
         s = decode_suctions(out, cloud, self.coding, inf.suction_threshold)
-        gk = pose_nms(g.poses, g.scores, inf.nms_distance_m, inf.nms_angle_rad, inf.max_grasps, symmetric_y=True)
+        gk = pose_nms(g.poses, g.scores, inf.nms_distance_m, inf.nms_angle_rad, inf.max_grasps * grasp_pool, symmetric_y=True)
         sk = pose_nms(s.poses, s.scores, inf.nms_distance_m, inf.nms_angle_rad, inf.max_suctions)
         sh = out["suction"]
         point_suction = (torch.sigmoid(sh["logit"]) * torch.sigmoid(sh["score_logit"])).cpu().numpy().astype(np.float64)
@@ -387,13 +389,19 @@ class LearnedScorer(Scorer):
         point_suction = np.zeros(len(pts))
         if self.models.prehensile is not None and len(pts):
             t = time.perf_counter()
-            pre = self.prehensile(pts)
+            inf = self.inference
+            pre = self.prehensile(pts, inf.collision_pool if inf.collision_check else 1)
             times.update(pre["timings_ms"])
             times["prehensile"] = _ms(t)
             if "gripper" in kinds:
                 T, w = pre["grasp_poses"], np.clip(pre["grasp_widths"], 0.0, self.rules.gripper.max_opening)
                 inst = self._instances_of(seg.labels, pts, pre["grasp_points"], T[:, :3, 3])
                 keep = np.flatnonzero(inst >= 0)
+                if inf.collision_check:
+                    t = time.perf_counter()
+                    keep = keep[self._hands_free(T[keep], w[keep], inst[keep], pts, seg)]
+                    times["grasp_collision"] = _ms(t)
+                keep = keep[:inf.max_grasps]
                 T, w, inst = T[keep], w[keep], inst[keep]
                 margin = self.cfg.proposals.grasp.width_margin
                 contact_w = np.maximum(w - 2.0 * margin, 0.0)
@@ -413,6 +421,20 @@ class LearnedScorer(Scorer):
         times["push"] = _ms(t)
         times["total"] = _ms(t0)
         return Proposals(grasps, suctions, seg, pushes, point_suction, np.zeros((0, 3)), times, "learned")
+
+
+    def _hands_free(self, T: np.ndarray, w: np.ndarray, inst: np.ndarray, pts: np.ndarray, seg: Segmentation) -> np.ndarray:
+        """(G,) bool: the grasps whose hand clears the observed objects and the table, tested as the
+        analytic proposals are (:func:`perception.grasp_proposals.whole_hand_free`), on the
+        segmentation's object voxels (or the cloud off the table) with their instance labels."""
+        gcfg = self.cfg.proposals.grasp
+        if seg.dense_points is not None:
+            obj, lab = np.asarray(seg.dense_points, float), np.asarray(seg.dense_labels, np.int64)
+        else:
+            off = seg.labels != TABLE
+            obj, lab = pts[off], np.asarray(seg.labels, np.int64)[off]
+        obj, lab, _ = voxel_downsample(obj, gcfg.collision_voxel, lab)
+        return whole_hand_free(T, w, obj, seg.table_normal, seg.table_offset, gcfg, self.rules.gripper, lab, inst)
 
 
 def _ms(t0: float) -> float:
