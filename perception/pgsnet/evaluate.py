@@ -11,8 +11,10 @@ Per test scene (a sample of ``pgs dataset`` and its ``.truth`` file), on the sam
 - instance segmentation: the U-Net + mean shift vs ``depth_edges`` and ``euclidean`` on the cloud
   points, UOIS overlap P / R / F against the simulator's masks;
 - the network's proposals as the executive gets them (``LearnedScorer.score``: only those on an
-  instance of its segmentation, widths within the gripper, suctions within the analytic scorer's
-  ``proposals.suction.max_lever`` of their instance's centroid), the row "executive path";
+  instance of its segmentation, widths within the gripper, grasps whose whole hand clears the
+  observed cloud and the table as the analytic grasps' does (``network.inference.collision_check``),
+  suctions within the analytic scorer's ``proposals.suction.max_lever`` of their instance's
+  centroid), the row "executive path";
 - for reference, the data set's own labels (the mesh-label positives ranked by their label score)
   through the same checks: what a perfect copy of the training targets would reach.
 
@@ -191,6 +193,9 @@ def evaluate(cfg: PgsConfig, data_dir: str | Path, model_dir: str | Path | None 
     result["targets"] = {
         "grasp_AP_above_antipodal": bool(g["learned"]["AP"] > g["antipodal"]["AP"]),
         "suction_AP_above_seal_and_normal_std": bool(s["learned"]["AP"] > max(s["seal"]["AP"], s["normal_std"]["AP"])),
+        "grasp_AP_executive_path_above_antipodal": bool(g["learned_executive"]["AP"] > g["antipodal"]["AP"]),
+        "suction_AP_executive_path_above_seal_and_normal_std": bool(
+            s["learned_executive"]["AP"] > max(s["seal"]["AP"], s["normal_std"]["AP"])),
         "segmentation_F_at_least_0.90": bool(sg["learned"]["F"] >= 0.90),
         "inference_median_at_most_0.5_s": bool(np.median(t_learned) <= 0.5),
     }
