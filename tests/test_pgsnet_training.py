@@ -178,3 +178,19 @@ def test_fine_tuning_starts_from_the_given_weights_and_rejects_misfits(data_dir,
     (tmp_path / "junk.pt").write_bytes(b"not a model")
     with pytest.raises(TrainingError, match="not a PGS model file"):
         init_weights(fresh, "prehensile", tmp_path / "junk.pt")
+
+
+def test_training_only_the_suction_head_keeps_the_backbone_and_the_grasps(data_dir, tmp_path, tiny):
+    train_prehensile(data_dir, tmp_path / "a", tiny, device="cpu", seed=3, progress=False)
+    start, _, _ = load_model(tmp_path / "a" / "prehensile.pt")
+    train_prehensile(data_dir, tmp_path / "b", tiny, device="cpu", seed=3, progress=False,
+                     init=tmp_path / "a" / "prehensile.pt", only=["suction_head"])
+    tuned, _, info = load_model(tmp_path / "b" / "prehensile.pt")
+    assert info["only"] == ["suction_head"]
+    before, after = start.state_dict(), tuned.state_dict()
+    for k in before:  # weights and the normalization statistics alike
+        same = torch.equal(before[k], after[k])
+        assert same == (not k.startswith("suction_head.")) or k.endswith("num_batches_tracked"), k
+    assert any(not torch.equal(before[k], after[k]) for k in before if k.startswith("suction_head."))
+    with pytest.raises(TrainingError, match=r"'neck' is not a part of the prehensile model \(valid: backbone, grasp_head, suction_head\)"):
+        train_prehensile(data_dir, tmp_path / "c", tiny, device="cpu", progress=False, only=["neck"])

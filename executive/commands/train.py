@@ -6,7 +6,8 @@ and the model ``<kind>.pt`` that ``--scorer learned --model DIR`` and ``pgs eval
 ``--data`` is a directory built by ``pgs dataset`` (its ``train/`` split is used) or any directory of
 ``.npz`` samples. ``--init FILE`` starts from a trained model's weights instead of random ones
 (``--init shipped``: the shipped weights), to fine-tune on one's own scenes; a checkpoint in ``--out``
-still wins, so an interrupted fine-tuning resumes.
+still wins, so an interrupted fine-tuning resumes. ``--only suction_head`` trains that part alone
+(the backbone and the grasp head, and so the grasps, stay exactly as they were).
 """
 
 from __future__ import annotations
@@ -52,7 +53,7 @@ def cmd_train(args) -> int:
     fn = train_prehensile if args.kind == "prehensile" else train_segmentation
     try:
         summary = fn(data, args.out, cfg, device=args.device, seed=args.seed, progress=not args.quiet,
-                     iterations=args.iterations, init=init)
+                     iterations=args.iterations, init=init, only=[x for x in (args.only or "").split(",") if x] or None)
     except (TrainingError, SampleFormatError) as e:
         raise UsageError(str(e)) from None
     val = summary.get("val", {})
@@ -71,5 +72,7 @@ def register(sub) -> None:
     p.add_argument("--iterations", type=int, default=None, help="optimizer steps in all (default: the config's)")
     p.add_argument("--init", default=None, metavar="FILE",
                    help="start from this model file's weights (shipped: the shipped weights); default random")
+    p.add_argument("--only", default=None, metavar="PARTS",
+                   help="train only these comma-separated parts and keep the rest (prehensile: backbone, grasp_head, suction_head)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_train)

@@ -8,7 +8,7 @@ optimizer steps. Files written under ``out_dir``:
   ``checkpoint_every`` steps and each epoch); a later call with the same ``out_dir`` resumes from it.
   Without a checkpoint, ``init`` (a ``<kind>.pt`` model file, e.g. the shipped weights) gives the
   starting weights instead of a random initialization: fine-tuning, with a fresh optimizer and
-  step count.
+  step count. ``only`` trains some top-level modules (e.g. the suction head) and keeps the rest.
 - ``metrics_<kind>.csv``: one row per epoch (step, lr, each loss term on train and validation, time).
 - ``loss_<kind>.png``: the loss curves.
 - ``<kind>.pt``: the trained model (weights + the network config that shapes it), what
@@ -24,6 +24,7 @@ import csv
 import dataclasses
 import random
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -171,15 +172,40 @@ def plot_losses(csv_path: Path, png_path: Path, title: str) -> None:
     plt.close(fig)
 
 
+def trainable_modules(model: torch.nn.Module, kind: str, only: Sequence[str] | None) -> list[str]:
+    """The top-level modules of ``model`` that train: all, or those named in ``only``
+    (:class:`TrainingError`, one line, for a name the model does not have)."""
+    names = [n for n, _ in model.named_children()]
+    if not only:
+        return names
+    bad = [n for n in only if n not in names]
+    if bad:
+        raise TrainingError(f"--only: {bad[0]!r} is not a part of the {kind} model (valid: {', '.join(names)})")
+    return list(only)
+
+
 def fit(kind: str, model: torch.nn.Module, train_ds, val_ds, collate, tcfg, loss_cfg, out_dir: Path,
         device: torch.device, seed: int, progress: bool = True, ncfg: NetworkConfig | None = None,
-        info: dict | None = None) -> dict:
-    """Train ``model`` for ``tcfg.iterations`` steps (resuming from ``out_dir``'s checkpoint); returns a summary."""
+        info: dict | None = None, only: Sequence[str] | None = None) -> dict:
+    """Train ``model`` for ``tcfg.iterations`` steps (resuming from ``out_dir``'s checkpoint); returns a
+    summary. With ``only`` (top-level module names, e.g. ``suction_head``) the other modules stay as
+    they are: no gradient, and their normalization layers keep their statistics (eval mode)."""
     out_dir.mkdir(parents=True, exist_ok=True)
     ckpt_path = out_dir / f"checkpoint_{kind}.pt"
     csv_path = out_dir / f"metrics_{kind}.csv"
-    model.to(device).train()
-    opt = torch.optim.Adam(model.parameters(), lr=tcfg.lr, weight_decay=tcfg.weight_decay)
+    live = set(trainable_modules(model, kind, only))
+    frozen = [m for n, m in model.named_children() if n not in live]
+    for m in frozen:
+        m.requires_grad_(False)
+
+    def train_mode():
+        model.train()
+        for m in frozen:
+            m.eval()
+
+    model.to(device)
+    train_mode()
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=tcfg.lr, weight_decay=tcfg.weight_decay)
     sched = torch.optim.lr_scheduler.ReduceLROnPlateau(opt, mode="min", factor=tcfg.lr_decay,
                                                        patience=tcfg.plateau_patience, min_lr=tcfg.min_lr)
     step, epoch = 0, 0
@@ -238,6 +264,7 @@ def fit(kind: str, model: torch.nn.Module, train_ds, val_ds, collate, tcfg, loss
         epoch += 1
         train_terms = {k: v / max(n, 1) for k, v in sums.items()}
         val_terms = evaluate_loss(kind, model, loader(val_ds, False, 0), loss_cfg, device) if val_ds is not None and len(val_ds) else {}
+        train_mode()
         monitor = val_terms.get("total", train_terms.get("total", 0.0))
         sched.step(monitor)
         row = {"epoch": epoch, "step": step, "lr": opt.param_groups[0]["lr"], "time_s": round(time.perf_counter() - t0, 3)}
@@ -298,7 +325,7 @@ def init_weights(model: torch.nn.Module, kind: str, path: str | Path) -> None:
         raise TrainingError(f"--init: {path} does not fit the configured {kind} network ({first.rstrip('.')})") from None
 
 
-def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations, init=None):
+def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations, init=None, only=None):
     ncfg = network_config(cfg)
     tcfg = ncfg.train_prehensile if kind == "prehensile" else ncfg.train_segmentation
     if iterations is not None:
@@ -311,19 +338,24 @@ def _train(kind: str, data_dir, out_dir, cfg, device, seed, progress, iterations
     if init is not None:
         init_weights(model, kind, init)  # a checkpoint in out_dir, if any, then overrides it (resume)
         info["init"] = str(init)
+    if only:
+        info["only"] = list(only)
     return fit(kind, model, train_ds, val_ds, collate, tcfg, ncfg.loss, Path(out_dir), dev, seed, progress,
-               ncfg, info)
+               ncfg, info, only)
 
 
 def train_prehensile(data_dir, out_dir, cfg, device: str | None = None, seed: int = 0, progress: bool = True,
-                     iterations: int | None = None, init: str | Path | None = None) -> dict:
+                     iterations: int | None = None, init: str | Path | None = None,
+                     only: Sequence[str] | None = None) -> dict:
     """Train the grasp + suction PointNet++ on ``data_dir``'s samples (from ``init``'s weights, if
-    given); writes ``out_dir/prehensile.pt``."""
-    return _train("prehensile", data_dir, out_dir, cfg, device, seed, progress, iterations, init)
+    given; only the parts named in ``only``, if given: ``backbone``, ``grasp_head``,
+    ``suction_head``); writes ``out_dir/prehensile.pt``."""
+    return _train("prehensile", data_dir, out_dir, cfg, device, seed, progress, iterations, init, only)
 
 
 def train_segmentation(data_dir, out_dir, cfg, device: str | None = None, seed: int = 0, progress: bool = True,
-                       iterations: int | None = None, init: str | Path | None = None) -> dict:
-    """Train the segmentation U-Net on ``data_dir``'s samples (from ``init``'s weights, if given);
-    writes ``out_dir/segmentation.pt``."""
-    return _train("segmentation", data_dir, out_dir, cfg, device, seed, progress, iterations, init)
+                       iterations: int | None = None, init: str | Path | None = None,
+                       only: Sequence[str] | None = None) -> dict:
+    """Train the segmentation U-Net on ``data_dir``'s samples (from ``init``'s weights, if given; only
+    the top-level parts named in ``only``, if given); writes ``out_dir/segmentation.pt``."""
+    return _train("segmentation", data_dir, out_dir, cfg, device, seed, progress, iterations, init, only)
