@@ -30,8 +30,8 @@ from scipy.ndimage import binary_dilation, maximum_filter, minimum_filter
 from scipy.spatial import cKDTree
 
 from executive.config import NetworkConfig, PgsConfig
-from perception.grasp_proposals import GraspProposals, whole_hand_free
 from perception.geometry import voxel_downsample
+from perception.grasp_proposals import GraspProposals, whole_hand_free
 from perception.observation import Observation
 from perception.scorer import AnalyticScorer, Proposals, Reachable, Scorer, as_observation, within_lever
 from perception.segmentation import TABLE, Instance, Segmentation, table_mask
@@ -421,7 +421,6 @@ class LearnedScorer(Scorer):
         times["push"] = _ms(t)
         times["total"] = _ms(t0)
         return Proposals(grasps, suctions, seg, pushes, point_suction, np.zeros((0, 3)), times, "learned")
-
 
     def _hands_free(self, T: np.ndarray, w: np.ndarray, inst: np.ndarray, pts: np.ndarray, seg: Segmentation) -> np.ndarray:
         """(G,) bool: the grasps whose hand clears the observed objects and the table, tested as the
