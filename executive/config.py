@@ -549,6 +549,10 @@ class InferenceConfig:
     #: collision detector; the raw network output (``predict``) is not
     collision_check: bool = True
     collision_pool: int = 3  # with the check, NMS keeps this x max_grasps and the first max_grasps free ones stay
+    #: opt-in: the executive's learned suctions must also pass the analytic seal test on the observed
+    #: image (a complete, flat ring under the cup: ``proposals.suction`` rules); off by default, so
+    #: that the learned suctions stay the network's
+    seal_check: bool = False
 
     def __post_init__(self):
         for name in ("grasp_threshold", "suction_threshold"):
@@ -562,6 +566,7 @@ class InferenceConfig:
         _check(0 <= self.num_threads <= 256, "num_threads", f"must be in [0, 256], got {self.num_threads}")
         _check(isinstance(self.collision_check, bool), "collision_check", f"must be true or false, got {self.collision_check!r}")
         _check(1 <= self.collision_pool <= 20, "collision_pool", f"must be in [1, 20], got {self.collision_pool}")
+        _check(isinstance(self.seal_check, bool), "seal_check", f"must be true or false, got {self.seal_check!r}")
 
 
 @dataclass(frozen=True)

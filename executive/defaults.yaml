@@ -348,7 +348,8 @@ network:
   # positivity x predicted quality, greedy pose NMS (1 cm, 30 deg), at most max_* kept
   inference:
     {grasp_threshold: 0.05, suction_threshold: 0.05, max_grasps: 100, max_suctions: 100,
-     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 1, collision_check: true, collision_pool: 3}
+     nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 1, collision_check: true, collision_pool: 3,
+     seal_check: false}
   # collision_check: the executive's learned grasps pass the analytic grasps' whole-hand test on the
   # observed cloud (GraspNet-baseline's model-free collision detector); on the 18 test scenes most of
   # the network's top-50 grasps had a finger in a surface (benchmarks/results/pgsnet_eval.txt)

@@ -35,7 +35,7 @@ from perception.grasp_proposals import GraspProposals, whole_hand_free
 from perception.observation import Observation
 from perception.scorer import AnalyticScorer, Proposals, Reachable, Scorer, as_observation, within_lever
 from perception.segmentation import TABLE, Instance, Segmentation, table_mask
-from perception.suction_proposals import SuctionProposals
+from perception.suction_proposals import SuctionProposals, ring_projector, seal_scores
 
 from .bins import PrehensileCoding
 from .meanshift import cluster_centres
@@ -412,6 +412,10 @@ class LearnedScorer(Scorer):
                 T = pre["suction_poses"]
                 inst = self._instances_of(seg.labels, pts, pre["suction_points"], T[:, :3, 3])
                 keep = np.flatnonzero(inst >= 0)
+                if inf.seal_check and len(keep):
+                    t = time.perf_counter()
+                    keep = keep[self._seal_possible(T[keep], inst[keep], pts, seg, obs)]
+                    times["suction_seal"] = _ms(t)
                 suctions = SuctionProposals(T[keep], pre["suction_scores"][keep], inst[keep], pre["suction_points"][keep])
                 # the analytic scorer's lever rule (a far-off cup peels a heavy object off)
                 suctions = within_lever(suctions, seg, self.cfg.proposals.suction.max_lever)
@@ -421,6 +425,16 @@ class LearnedScorer(Scorer):
         times["push"] = _ms(t)
         times["total"] = _ms(t0)
         return Proposals(grasps, suctions, seg, pushes, point_suction, np.zeros((0, 3)), times, "learned")
+
+    def _seal_possible(self, T: np.ndarray, inst: np.ndarray, pts: np.ndarray, seg: Segmentation, obs) -> np.ndarray:
+        """(S,) bool: the suctions whose cup (TCP at the cup face, z its axis) sits on a complete,
+        flat ring of their own instance in the observed image (or cloud), by the analytic seal
+        test's rules (:func:`perception.suction_proposals.seal_scores` > 0)."""
+        scfg = self.cfg.proposals.suction
+        proj = ring_projector(pts, np.asarray(seg.labels, np.int64), cKDTree(pts), scfg, obs.xyz_image, obs.K,
+                              obs.T_world_camera, seg.dense_points, seg.dense_labels)
+        seal = seal_scores(proj, T[:, :3, 3], T[:, :3, 2], inst, self.rules.suction.cup_radius, scfg)
+        return seal.score > 0.0
 
     def _hands_free(self, T: np.ndarray, w: np.ndarray, inst: np.ndarray, pts: np.ndarray, seg: Segmentation) -> np.ndarray:
         """(G,) bool: the grasps whose hand clears the observed objects and the table, tested as the
