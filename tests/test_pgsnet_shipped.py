@@ -115,3 +115,24 @@ def test_the_executives_learned_grasps_are_the_network_grasps_whose_hand_clears_
     n = int(free.sum())
     assert len(checked) >= n
     np.testing.assert_allclose(checked.T_world_tcp[:n], raw.T_world_tcp[free], atol=1e-9)
+
+
+def test_the_opt_in_seal_check_keeps_the_learned_suctions_that_can_seal(scorer, observation, cfg):
+    """``network.inference.seal_check``: of the network's suctions (in its order), those whose cup
+    sits on a complete, flat ring of their own instance, as the analytic seal test finds it."""
+    import dataclasses
+
+    from perception.suction_proposals import ring_projector, seal_scores
+    from scipy.spatial import cKDTree
+
+    obs, _ = observation
+    seg = scorer.segment(obs)
+    plain = scorer.score(obs, segmentation=seg).suctions
+    checked_scorer = LearnedScorer(scorer.models, dataclasses.replace(scorer.inference, seal_check=True), "cpu", cfg)
+    checked = checked_scorer.score(obs, segmentation=seg).suctions
+    pts = np.asarray(obs.points, float)
+    proj = ring_projector(pts, seg.labels, cKDTree(pts), cfg.proposals.suction, obs.xyz_image, obs.K, obs.T_world_camera)
+    sealed = seal_scores(proj, plain.T_world_tcp[:, :3, 3], plain.T_world_tcp[:, :3, 2], plain.instance,
+                         cfg.robot.suction_cup_radius, cfg.proposals.suction).score > 0
+    assert 0 < sealed.sum() < len(plain)  # here half the network's suctions cannot seal
+    np.testing.assert_allclose(checked.T_world_tcp, plain.T_world_tcp[sealed], atol=1e-12)
