@@ -549,10 +549,10 @@ class InferenceConfig:
     #: collision detector; the raw network output (``predict``) is not
     collision_check: bool = True
     collision_pool: int = 3  # with the check, NMS keeps this x max_grasps and the first max_grasps free ones stay
-    #: opt-in: the executive's learned suctions must also pass the analytic seal test on the observed
-    #: image (a complete, flat ring under the cup: ``proposals.suction`` rules); off by default, so
-    #: that the learned suctions stay the network's
-    seal_check: bool = False
+    #: the executive's learned suctions must also pass the analytic seal test on the observed image
+    #: (a complete, flat ring of their instance under the cup: the ``proposals.suction`` rules); the
+    #: network still ranks them
+    seal_check: bool = True
 
     def __post_init__(self):
         for name in ("grasp_threshold", "suction_threshold"):

@@ -349,10 +349,13 @@ network:
   inference:
     {grasp_threshold: 0.05, suction_threshold: 0.05, max_grasps: 100, max_suctions: 100,
      nms_distance_m: 0.01, nms_angle_rad: 0.5236, num_threads: 1, collision_check: true, collision_pool: 3,
-     seal_check: false}
+     seal_check: true}
   # collision_check: the executive's learned grasps pass the analytic grasps' whole-hand test on the
   # observed cloud (GraspNet-baseline's model-free collision detector); on the 18 test scenes most of
-  # the network's top-50 grasps had a finger in a surface (benchmarks/results/pgsnet_eval.txt)
+  # the network's top-50 grasps had a finger in a surface (benchmarks/results/pgsnet_eval.txt).
+  # seal_check: its suctions pass the analytic seal test (a complete, flat ring under the cup); learned
+  # missions, seeds 1-10: suctions that held 42 of 86 -> 42 of 59, CR 0.800 -> 0.864
+  # (benchmarks/results/clearing_learned)
   # num_threads 1: on the shared 2-core machine 2 torch threads ran 0.3 s idle but 3-5 s under a load of
   # 4 (threads spinning against each other), 1 thread 0.5-0.7 s (benchmarks/pgsnet_inference.py)
   device: cpu                      # cpu | cuda

@@ -117,7 +117,7 @@ def test_the_executives_learned_grasps_are_the_network_grasps_whose_hand_clears_
     np.testing.assert_allclose(checked.T_world_tcp[:n], raw.T_world_tcp[free], atol=1e-9)
 
 
-def test_the_opt_in_seal_check_keeps_the_learned_suctions_that_can_seal(scorer, observation, cfg):
+def test_the_seal_check_keeps_the_learned_suctions_that_can_seal(scorer, observation, cfg):
     """``network.inference.seal_check``: of the network's suctions (in its order), those whose cup
     sits on a complete, flat ring of their own instance, as the analytic seal test finds it."""
     import dataclasses
@@ -127,9 +127,10 @@ def test_the_opt_in_seal_check_keeps_the_learned_suctions_that_can_seal(scorer, 
 
     obs, _ = observation
     seg = scorer.segment(obs)
-    plain = scorer.score(obs, segmentation=seg).suctions
-    checked_scorer = LearnedScorer(scorer.models, dataclasses.replace(scorer.inference, seal_check=True), "cpu", cfg)
-    checked = checked_scorer.score(obs, segmentation=seg).suctions
+    assert scorer.inference.seal_check  # the default
+    checked = scorer.score(obs, segmentation=seg).suctions
+    plain_scorer = LearnedScorer(scorer.models, dataclasses.replace(scorer.inference, seal_check=False), "cpu", cfg)
+    plain = plain_scorer.score(obs, segmentation=seg).suctions
     pts = np.asarray(obs.points, float)
     proj = ring_projector(pts, seg.labels, cKDTree(pts), cfg.proposals.suction, obs.xyz_image, obs.K, obs.T_world_camera)
     sealed = seal_scores(proj, plain.T_world_tcp[:, :3, 3], plain.T_world_tcp[:, :3, 2], plain.instance,
