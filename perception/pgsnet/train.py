@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import pickle
 import random
 import time
 from collections.abc import Sequence
@@ -102,11 +103,22 @@ def _with_defaults(stored: dict) -> dict:
     return _merge(to_dict(load_config().network), stored)
 
 
+def read_model_file(path: str | Path) -> dict:
+    """The stored dict of a file written by :func:`save_model` (``format``, ``kind``, ``network``,
+    ``state_dict``, ``info``); ``ValueError`` (one line) for anything else."""
+    try:
+        blob = torch.load(Path(path), map_location="cpu", weights_only=True)
+    except (OSError, RuntimeError, pickle.UnpicklingError, EOFError) as e:
+        raise ValueError(f"{path}: not a PGS model file ({type(e).__name__})") from None
+    if not isinstance(blob, dict) or blob.get("format") != MODEL_FORMAT or blob.get("kind") not in KINDS:
+        got = (blob.get("format"), blob.get("kind")) if isinstance(blob, dict) else (None, None)
+        raise ValueError(f"{path}: not a PGS model file (format {got[0]}, kind {got[1]})")
+    return blob
+
+
 def load_model(path: str | Path, device: str | torch.device = "cpu") -> tuple[torch.nn.Module, NetworkConfig, dict]:
     """(model in eval mode, its NetworkConfig, info) of a file written by :func:`save_model`."""
-    blob = torch.load(Path(path), map_location="cpu", weights_only=True)
-    if blob.get("format") != MODEL_FORMAT or blob.get("kind") not in KINDS:
-        raise ValueError(f"{path}: not a PGS model file (format {blob.get('format')}, kind {blob.get('kind')})")
+    blob = read_model_file(path)
     ncfg = build(NetworkConfig, _with_defaults(blob["network"]), "network")
     model = build_model(blob["kind"], ncfg)
     model.load_state_dict(blob["state_dict"])
@@ -312,12 +324,11 @@ def init_weights(model: torch.nn.Module, kind: str, path: str | Path) -> None:
     if not path.is_file():
         raise TrainingError(f"--init: {path} is not a file (valid: a {kind}.pt written by pgs train)")
     try:
-        blob = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # noqa: BLE001 - a file torch cannot read is bad input
-        raise TrainingError(f"--init: {path} is not a PGS model file ({type(e).__name__})") from None
-    if not isinstance(blob, dict) or blob.get("format") != MODEL_FORMAT or blob.get("kind") != kind:
-        found = blob.get("kind") if isinstance(blob, dict) else None
-        raise TrainingError(f"--init: {path} is not a {kind} model (kind {found!r}; valid: a {kind}.pt written by pgs train)")
+        blob = read_model_file(path)
+    except ValueError as e:
+        raise TrainingError(f"--init: {e}") from None
+    if blob["kind"] != kind:
+        raise TrainingError(f"--init: {path} is not a {kind} model (kind {blob['kind']!r}; valid: a {kind}.pt written by pgs train)")
     try:
         model.load_state_dict(blob["state_dict"])
     except RuntimeError as e:
