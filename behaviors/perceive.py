@@ -147,7 +147,7 @@ class Perceive(MissionLeaf):
         self._future = None if self._reuse else m.submit(self._frame, "sensing")
 
     def _frame(self):
-        return self.mission.sensor.render()[0]
+        return self.mission.sensor.render_depth()
 
     def _capture(self) -> Perception:
         from perception.observation import Observation

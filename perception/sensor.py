@@ -75,6 +75,16 @@ class DepthSensor:
         seg = np.where(types == self._geom_type, self._lut[ids], SEG_BACKGROUND).astype(np.int32)
         return depth, seg
 
+    def render_depth(self) -> np.ndarray:
+        """Ideal ``depth`` alone (H x W float32 [m], background at the far clip), as :meth:`render`
+        gives it, at half its cost (no segmentation pass): for telling whether the scene moved."""
+        r = self._renderer
+        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
+        r.enable_depth_rendering()
+        depth = r.render().copy()
+        r.disable_depth_rendering()
+        return depth
+
     def render_rgb(self) -> np.ndarray:
         """(H, W, 3) uint8 colour picture from the same camera (for people; not part of a capture)."""
         r = self._renderer

@@ -188,6 +188,15 @@ def test_same_seed_same_images(small_cfg, sensor, ideal):
     np.testing.assert_array_equal(again.cloud, ideal.cloud)
 
 
+def test_depth_alone_is_the_depth_of_a_full_render(sensor):
+    """Perceive's settle frames render depth only; it is the same image as a full render's."""
+    depth, seg = sensor.render()
+    alone = sensor.render_depth()
+    assert alone.dtype == depth.dtype and np.array_equal(alone, depth)
+    depth2, seg2 = sensor.render()  # the renderer is left as it was: segmentation comes back with the next render
+    assert np.array_equal(depth2, depth) and np.array_equal(seg2, seg)
+
+
 def test_noise_model(sensor, ideal):
     cfg = sensor.cfg.world.camera.noise
     noisy = sensor.capture(rng=np.random.default_rng(1), noise=True)
