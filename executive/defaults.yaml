@@ -221,7 +221,8 @@ proposals:
   push:
     center: null                   # [m] null: the table centre
     protect_distance: 0.02         # [m]
-    height: 0.004                  # [m] lowest tool point above the table (below the top of a lying pen)
+    height: 0.004                  # [m] lowest tool point above the table (below the top of a lying pen) ...
+    min_height: 0.0015             # [m] ... or half the object's observed height down to this (a 3 mm wire clip: ridden over at 4 mm)
     stroke_step: 0.02              # [m]
     max_stroke: 0.30               # [m]
     overshoot: 0.03                # [m]

@@ -28,8 +28,11 @@ asks that the line between the contacts (normal to the approach) lies inside bot
 with ``theta_max`` the larger of the two angles between the contact line and the inward contact
 normals (the line runs along the closing axis where the two contact patches overlap across the pad,
 as flat pads squeeze along it), and ``support`` the pads' hold on the object: the fraction of the pad
-width the narrower contact patch spans (a face fills it, a corner touches it in a point) times the depth the pads reach past the object's top in the closing region,
-as a fraction of half the pad length (capped at 1; deeper grasps hold better).
+width the narrower contact patch spans (a face fills it, a corner touches it in a point) times the
+depth the pads reach past the object's top in the closing region, as a fraction of half the pad
+length or of the object's height along the approach down to the table clearance, whichever is less
+(capped at 1; deeper grasps hold better, and a grasp over the whole height of an object lower than
+half the pads, a wire clip lying flat, holds it as well as it can be held).
 
 Frames: world points; each proposal is ``T_world_tcp`` with z = approach, y = closing direction,
 origin midway between the pads at the TCP (tool_geometry: the fingertips are ``tip_z`` ahead).
@@ -374,6 +377,10 @@ class _HandSearch:
         with np.errstate(divide="ignore", invalid="ignore"):
             d_table = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance - drop) / down, np.inf)
         d_table = np.minimum(d_table, L)
+        # The depth at which the hand's centre line comes within the clearance of the table: the object's
+        # own height below the sample along the approach, whatever the fingers' corners allow.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            d_floor = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance) / down, np.inf)
         depth_sets = [np.full(d_table.shape, d) for d in self.depths]
         depth_sets.append(np.where((d_table > 0) & (d_table < self.depths.max()), d_table, np.nan))
 
@@ -414,7 +421,7 @@ class _HandSearch:
             rim_lo = ~(slab & (yy < ymin[ci, ri, None] - cfg.contact_band) & (yy >= face_lo)).any(-1)
             rim_hi = ~(slab & (yy > ymax[ci, ri, None] + cfg.contact_band) & (yy <= face_hi)).any(-1)
             q = self._quality(x[ci, ri], yy, w[ci, 0], obj[ci, ri], ymin[ci, ri], ymax[ci, ri], xa[ci, ri], ya[ci, ri],
-                              nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri])
+                              nb_nrm[ci], nb_view[ci], nb_side[ci], rim_lo, rim_hi, d[ci, ri], d_floor[ci, ri])
             score, x_lo, x_hi, w_lo, w_hi = q
             keep = score > 0
             ci, ri = ci[keep], ri[keep]
@@ -430,8 +437,10 @@ class _HandSearch:
             return None
         return tuple(np.concatenate(c) for c in zip(*out))
 
-    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side, rim_lo, rim_hi, depth):
-        """Friction-angle quality times pad support for n candidates (arrays (n, K) / (n, 3) / (n, K, 3))."""
+    def _quality(self, x, y, w, obj, ymin, ymax, X, Y, nrm, view, side, rim_lo, rim_hi, depth, depth_floor):
+        """Friction-angle quality times pad support for n candidates (arrays (n, K) / (n, 3) / (n, K, 3));
+        ``depth`` and ``depth_floor`` (n,) [m]: the fingertips' depth along the approach, and the depth
+        where the hand's centre line comes within the table clearance (infinite when it never does)."""
         cfg, hw = self.cfg, self.geom.pad_half_width
         nbins = len(self.bin_x)
         b = np.clip(((x + hw) / (2 * hw) * nbins).astype(np.int64), 0, nbins - 1)
@@ -463,7 +472,12 @@ class _HandSearch:
         span = np.minimum(lo_max - lo_min, hi_max - hi_min)
         across = np.clip((span + self.spacing) / (2 * hw), 0.0, 1.0)
         top = np.where(obj, w, np.inf).min(-1)  # the object's top in the closing region, along the approach
-        along = np.clip((depth - top) / (self.geom.closing_depth / 2), 0.0, 1.0)
+        # Depth of the pads over the object: full support from half the closing depth, or over the
+        # object's whole height above the table clearance when it is lower than that (a 5 mm wire lying
+        # flat is held all over its height by fingertips at the table; a tilted hand whose corners stop
+        # it higher covers less of it).
+        room = np.maximum(np.minimum(self.geom.closing_depth / 2, depth_floor - top), 1e-4)
+        along = np.clip((depth - top) / room, 0.0, 1.0)
         support = across * along
         score = np.where(quality > 0, quality * support, 0.0)
         return score, x_lo, x_hi, _patch_mean(w, patch_lo), _patch_mean(w, patch_hi)

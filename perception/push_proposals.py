@@ -7,8 +7,9 @@ the paper is built from the segmentation:
   straight toward the picking arm's side of the table, world +y for the left arm, -y for the right),
   each also turned by the ``direction_offsets_deg``;
 * start: the object's farthest point against the push direction (along the line through its
-  centroid), plus the protecting distance and the tool's radius, at the push height (the tool's
-  lowest point ``height`` above the table);
+  centroid), plus the protecting distance and the tool's radius, at the push height: the tool's
+  lowest point half the object's observed height above the table, between ``min_height`` and
+  ``height`` (a 3 mm wire is pushed at its middle, not ridden over);
 * stroke ``d``: the shortest multiple of ``stroke_step`` after which the object's own proposals,
   moved with it, are reachable by the picking arm (plus ``overshoot``); the tool travels the
   protecting distance and then ``d``;
@@ -160,6 +161,7 @@ def propose_pushes(
         inst = by_id[inst_id]
         own = np.asarray(inst.points, dtype=int)
         c = np.asarray(inst.centroid, dtype=float)[:2]
+        h_push = push_height(heights[own], cfg)
         others = obstacle.copy()
         others[own] = False
         other_xy, other_h = pts[others, :2], heights[others]
@@ -189,20 +191,20 @@ def propose_pushes(
                     back = float(s_obj.min())
                     start = c + (back - cfg.protect_distance - tool.half_width) * u
                     end = start + (cfg.protect_distance + stroke) * u
-                    if _tool_hits(other_xy, other_h, c, u, start, start, tool, cfg):
+                    if _tool_hits(other_xy, other_h, c, u, start, start, tool, cfg, h_push):
                         continue  # the tool would come down on a neighbour
-                    tool_ploughs = _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg)
+                    tool_ploughs = _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg, h_push)
                     if tool_ploughs and cfg.plough_factor <= 0.0:
                         continue
                     for tilt in np.radians(cfg.tilts_deg):
-                        T = push_frames(start, end, u, tool, float(tilt), arm, table_z, cfg.height)
+                        T = push_frames(start, end, u, tool, float(tilt), arm, table_z, h_push)
                         if not np.all(reachable(arm, T)):
                             continue
                         score = float(np.cos(np.radians(offset)) * (1.0 - 0.5 * stroke / cfg.max_stroke))
                         score *= 1.0 if reaches else _NO_REACH_FACTOR
                         if ploughed.any() or tool_ploughs:
                             score *= cfg.plough_factor
-                        image = _image_form(project, start, end, table_z + cfg.height) if project else None
+                        image = _image_form(project, start, end, table_z + h_push) if project else None
                         cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
                         shoves.append(bool(ploughed.any() or tool_ploughs))
                         break  # the least tilted reachable pose for this arm
@@ -211,6 +213,14 @@ def propose_pushes(
         cands.sort(key=lambda p: -p.score)
         out.extend(cands[:_PER_INSTANCE])
     return out
+
+
+def push_height(heights: np.ndarray, cfg: PushProposalConfig) -> float:
+    """[m] The tool's lowest point above the table when pushing an object whose points stand
+    ``heights`` [m] above it: half the object's observed height (its 95th percentile, against a stray
+    high point), between ``cfg.min_height`` and ``cfg.height``."""
+    top = float(np.percentile(heights, 95)) if len(heights) else cfg.height
+    return float(np.clip(0.5 * top, cfg.min_height, cfg.height))
 
 
 def _directions(c: np.ndarray, centre: np.ndarray, target_arm: str, cfg: PushProposalConfig):
@@ -262,8 +272,9 @@ def _ploughs(other_xy, other_h, c, u, s_obj, r_obj, stroke, cfg: PushProposalCon
     return bool(np.any(_ploughed(other_xy, c, u, s_obj, r_obj, stroke, cfg)))
 
 
-def _tool_hits(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushProposalConfig) -> bool:
-    """Does the tool, lowered at the start and swept to the end, touch another instance?"""
+def _tool_hits(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushProposalConfig, height: float) -> bool:
+    """Does the tool, its lowest point ``height`` [m] over the table, lowered at the start and swept to
+    the end, touch another instance?"""
     if len(other_xy) == 0:
         return False
     rel = other_xy - start
@@ -271,8 +282,8 @@ def _tool_hits(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushPro
     length = float(np.linalg.norm(end - start))
     cl = cfg.path_clearance
     tip = (s >= -tool.half_width - cl) & (s <= length + tool.half_width + cl) & (np.abs(r) <= tool.half_width + cl)
-    tip &= other_h >= cfg.height - cl
-    housing_bottom = cfg.height + float(tool.tip[:, 2].max()) - tool.housing_z  # housing above the lowest point
+    tip &= other_h >= height - cl
+    housing_bottom = height + float(tool.tip[:, 2].max()) - tool.housing_z  # housing above the lowest point
     house = (s >= -tool.housing_radius) & (s <= length + tool.housing_radius) & (np.abs(r) <= tool.housing_radius)
     house &= other_h >= housing_bottom - cl
     return bool(np.any(tip | house))

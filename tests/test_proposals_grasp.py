@@ -83,6 +83,21 @@ def test_pen_gets_grasps_across_it_and_no_suction(cfg, rng):
     assert np.nanmax(dense[seg.labels >= 0]) <= cfg.proposals.suction.threshold
 
 
+def test_a_thin_wire_lying_flat_is_grasped_over_its_whole_height(cfg, rng):
+    """A 5 mm wire (a clip's) lying on the table: the pads can cover it only down to the table, and
+    covering all of it is full support; it scores like a thicker pen (before, the pads' depth was
+    measured against half the closing depth, 21 mm, and such wires got no grasp above min_score)."""
+    def best(radius):
+        g, _, _ = grasps_for(cfg, overhead([pen(radius=radius, length=0.06, xy=(0.38, -0.1), yaw=0.7)]), rng)
+        assert len(g) >= 1
+        assert np.all(tip_heights(g) >= cfg.proposals.grasp.table_clearance - 1e-9)
+        assert np.all(tip_heights(g).min(axis=1) < radius)  # the pads reach below the wire's middle
+        return float(g.score.max())
+
+    wire, pen_ = best(0.0025), best(0.005)
+    assert wire > 0.5 and wire > 0.8 * pen_
+
+
 def test_fingers_do_not_enter_a_gap_too_narrow_for_them(cfg, rng):
     """Two cubes 12 mm apart along x: a finger (10.9 mm + clearance) cannot go between them, so no grasp
     closes along x; 45 mm apart, it can."""

@@ -34,8 +34,8 @@ def check_push_geometry(cfg, obs, props, push):
     assert np.all(ahead >= cfg.proposals.push.protect_distance - 1e-9)
     assert np.isclose(np.linalg.norm(u), 1.0)
     assert np.allclose(end - start, (cfg.proposals.push.protect_distance + push.stroke) * u)
-    # The tool's lowest point rides at the push height.
-    assert push.T_start[2, 3] >= cfg.proposals.push.height - 1e-9
+    # The tool's lowest point rides at the push height (lower for an object lower than twice it).
+    assert push.T_start[2, 3] >= cfg.proposals.push.min_height - 1e-9
     return pts
 
 
@@ -57,6 +57,34 @@ def test_pen_on_the_suction_side_is_pushed_toward_the_gripper(cfg, scorer):
     moved[:, :2, 3] += push.stroke * push.direction
     assert np.any(band_reach("right", moved))
     assert pts[:, 1].mean() + push.stroke * push.direction[1] <= 0.28 + 0.02
+
+
+def test_push_height_is_half_the_object_down_to_the_minimum(cfg):
+    from perception.push_proposals import push_height
+
+    c = cfg.proposals.push
+    assert push_height(np.full(50, 0.020), c) == pytest.approx(c.height)  # a pen, a box: the shipped 4 mm
+    assert push_height(np.full(50, 0.005), c) == pytest.approx(0.0025)  # a 5 mm wire: at its middle
+    assert push_height(np.full(50, 0.001), c) == pytest.approx(c.min_height)
+    # A stray high point does not lift it (the 95th percentile of the object's points).
+    assert push_height(np.r_[np.full(99, 0.005), 0.05], c) == pytest.approx(0.0025, abs=1e-4)
+
+
+def test_a_thin_wire_on_the_suction_side_is_pushed_at_its_middle(cfg, scorer):
+    """A wire clip lying flat (5 mm tall) where only the suction arm reaches: it has grasps (the pads
+    cover its whole height with the fingertips at the table), so it is pushed toward the gripper,
+    the tool's lowest point at half its height (at 4 mm it rides over the top)."""
+    def first_push(radius):
+        obs = overhead([pen(radius=radius, length=0.06, xy=(0.36, 0.42), yaw=0.7)])
+        props = scorer.score(obs, reachable=band_reach)
+        assert len(props.grasps) > 0 and len(props.pushes) >= 1
+        push = props.pushes[0]
+        assert push.arm == "left" and push.target_arm == "right"
+        return push
+
+    wire, thick = first_push(0.0025), first_push(0.005)
+    if abs(wire.T_start[2, 2] - thick.T_start[2, 2]) < 1e-6:  # the same tool tilt: heights compare directly
+        assert thick.T_start[2, 3] - wire.T_start[2, 3] == pytest.approx(cfg.proposals.push.height - 0.0025, abs=3e-4)
 
 
 def test_wide_box_on_the_gripper_side_is_pushed_toward_the_suction(cfg, scorer):
