@@ -374,13 +374,13 @@ class _HandSearch:
         h_p = p @ self.n_up - self.table_offset
         down = -(za @ self.n_up)
         drop = hw * np.abs(xa @ self.n_up) + (W / 2 + t_pad) * np.abs(ya @ self.n_up)
+        # d_floor: where the hand's centre line comes within the clearance of the table (the object's own
+        # height below the sample along the approach, whatever the fingers' corners allow).
+        above = h_p[:, None] - cfg.table_clearance
         with np.errstate(divide="ignore", invalid="ignore"):
-            d_table = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance - drop) / down, np.inf)
+            d_table = np.where(down > 1e-3, (above - drop) / down, np.inf)
+            d_floor = np.where(down > 1e-3, above / down, np.inf)
         d_table = np.minimum(d_table, L)
-        # The depth at which the hand's centre line comes within the clearance of the table: the object's
-        # own height below the sample along the approach, whatever the fingers' corners allow.
-        with np.errstate(divide="ignore", invalid="ignore"):
-            d_floor = np.where(down > 1e-3, (h_p[:, None] - cfg.table_clearance) / down, np.inf)
         depth_sets = [np.full(d_table.shape, d) for d in self.depths]
         depth_sets.append(np.where((d_table > 0) & (d_table < self.depths.max()), d_table, np.nan))
 
