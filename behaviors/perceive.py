@@ -26,7 +26,14 @@ ESCAPE_RISE = 0.05
 class Perception:
     """One perception step: the sensor capture, the observation, its instances, and which tracked
     object each instance is (instance id -> ``executive.tracking.TrackedObject``); ``captured_at_s``
-    [s] the sim time of the capture; ``reused``: this step took up the capture of the one before."""
+    [s] the sim time the scene was seen (the capture, or the frame that carried it over); ``reused``:
+    this step took up the capture of the one before.
+
+    ``reference_depth`` (H, W) [m]: the ideal depth frame the capture was taken on (None when the
+    scene had not settled); ``proposals``: the proposals for this step, once made. A step carried
+    over from a capture (the scene is that capture's less the objects taken away since, see
+    :mod:`perception.scene_change`) holds the capture's step as ``full`` and the instance ids it
+    leaves out as ``removed``."""
 
     capture: object
     observation: object
@@ -34,6 +41,10 @@ class Perception:
     tracked: dict
     captured_at_s: float
     reused: bool = False
+    reference_depth: np.ndarray | None = None
+    proposals: object = None
+    full: "Perception | None" = None
+    removed: tuple[int, ...] = ()
 
 
 class Retract(ScriptLeaf):
@@ -134,7 +145,14 @@ class Perceive(MissionLeaf):
     """Wait until the scene is still (two depth frames ``settle_interval_s`` apart agree), capture the
     depth sensor, segment the cloud into instances, match them to remembered objects. When no sim time
     has passed since the latest capture (the cycle moved nothing: its selection gave an object up),
-    the scene is the one captured then: that capture and its instances are matched again, at once."""
+    the scene is the one captured then: that capture and its instances are matched again, at once.
+
+    With ``mission.carry_over``, a still frame that differs from the latest capture's only where
+    instances were taken away (the picked object, one knocked off the table), the table showing
+    there now, carries that capture over: its instances, points and proposals less the removed ones'
+    (no capture, segmentation or proposals: about 1.1 s of compute a pick). Anything else that
+    changed, or nothing taken away since the step before (a failed attempt that moved nothing), a new
+    capture."""
 
     def initialise(self) -> None:
         m = self.mission
@@ -142,6 +160,7 @@ class Perceive(MissionLeaf):
         self._frames = 0
         self._resume_at = None
         self._capturing = False
+        self._change = None
         # Sim time has not moved since the latest capture: the scene is the one captured then.
         self._reuse = m.perception is not None and m.perception.captured_at_s == m.backend.time_s
         self._future = None if self._reuse else m.submit(self._frame, "sensing")
@@ -149,7 +168,8 @@ class Perceive(MissionLeaf):
     def _frame(self):
         return self.mission.sensor.render_depth()
 
-    def _capture(self) -> Perception:
+    def _capture(self, depth: np.ndarray | None) -> Perception:
+        """A new capture; ``depth``: the still ideal frame it is taken on (None: not still)."""
         from perception.observation import Observation
 
         m = self.mission
@@ -157,7 +177,41 @@ class Perceive(MissionLeaf):
         obs = Observation.from_capture(capture)
         seg = m.scorer.segment(obs)
         tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg.instances})
-        return Perception(capture, obs, seg, tracked, m.backend.time_s)
+        return Perception(capture, obs, seg, tracked, m.backend.time_s, reference_depth=depth)
+
+    def _carry_over(self, depth: np.ndarray) -> Perception | None:
+        """The latest capture less the instances taken away since, when that is all that changed
+        (``depth``: the still ideal frame now); None when a new capture is needed."""
+        from perception.cloud import table_volume_mask
+        from perception.scene_change import scene_change, without_instances
+
+        m = self.mission
+        cfg = m.cfg.mission
+        latest = m.perception
+        if not cfg.carry_over or latest is None:
+            return None
+        full = latest.full or latest
+        if full.reference_depth is None or full.proposals is None:
+            return None
+        seg = full.segmentation
+        xyz_ref, xyz_now = m.sensor.world_points(full.reference_depth), m.sensor.world_points(depth)
+        table, sensor = m.cfg.world.table, m.cfg.sensor
+        region = (table_volume_mask(xyz_ref, table, sensor.crop_z, sensor.crop_margin)
+                  | table_volume_mask(xyz_now, table, sensor.crop_z, sensor.crop_margin))
+        change = scene_change(full.reference_depth, depth, xyz_ref, xyz_now, full.capture.cloud_pixel, seg.labels, seg.table_normal,
+                              seg.table_offset, cfg.settle_depth_change, m.cfg.proposals.segmentation.table_distance,
+                              cfg.carry_over_fraction, cfg.carry_over_radius, cfg.carry_over_moved_fraction, region)
+        self._change = change
+        if not change.only_removals(cfg.settle_max_pixels) or not set(change.removed) > set(latest.removed):
+            # Something else moved, or nothing was taken away since the latest step (an attempt that
+            # failed without moving anything): a new capture, with new noise, gives new proposals.
+            return None
+        capture, obs, seg2, props = without_instances(full.capture, full.observation, seg, full.proposals, change.removed)
+        tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg2.instances})
+        return Perception(capture, obs, seg2, tracked, m.backend.time_s, proposals=props, full=full, removed=change.removed)
+
+    def _carry_or_capture(self, depth: np.ndarray) -> Perception:
+        return self._carry_over(depth) or self._capture(depth)
 
     def update(self) -> Status:
         m = self.mission
@@ -183,7 +237,7 @@ class Perceive(MissionLeaf):
             still = moved <= cfg.settle_max_pixels
         if still or self._frames >= cfg.settle_max_frames:
             self._capturing = True
-            self._future = m.submit(self._capture, "sensing")
+            self._future = m.submit((lambda: self._carry_or_capture(depth)) if still else (lambda: self._capture(None)), "sensing")
             return Status.RUNNING
         self._last_depth = depth
         self._future = None
@@ -193,8 +247,7 @@ class Perceive(MissionLeaf):
     def finish(self, perception: Perception) -> Status:
         m = self.mission
         m.perception = perception
-        if not perception.reused:  # the proposals of the capture before stay for a step that took it up
-            m.proposals = None
+        m.proposals = perception.proposals  # a step that took up or carried over a capture has them
         m.action = m.push_action = None
         m.wanted = None
         m.out_of_reach = []
@@ -202,8 +255,21 @@ class Perceive(MissionLeaf):
         m.note(cycle=m.tracker.step, objects_left=left, action="", target="")
         m.log.emit("perceive", points=int(len(perception.capture.cloud)), instances=len(perception.segmentation.instances),
                    active=left, given_up=sum(1 for o in perception.tracked.values() if o.given_up), frames=self._frames,
-                   **({"reused": True} if perception.reused else {}))
+                   **self._change_fields(perception))
         return Status.SUCCESS
+
+    def _change_fields(self, perception: Perception) -> dict:
+        """The perceive event's extra fields: whether the step took up or carried over a capture, or why
+        the scene needed a new one."""
+        if perception.reused:
+            return {"reused": True}
+        if perception.full is not None:
+            return {"carried_over": True, "removed_instances": list(perception.removed)}
+        c = self._change
+        if c is None:
+            return {}
+        return {"scene_change": {"removed": list(c.removed), "moved": list(c.moved), "unexplained_pixels": c.unexplained,
+                                 "changed_pixels": c.changed}}
 
 
 class MissionOver(MissionLeaf):
@@ -240,8 +306,8 @@ class Propose(JobLeaf):
     def compute(self):
         m = self.mission
         p = m.perception
-        if p.reused and m.proposals is not None:
-            return m.proposals  # the same capture: the same proposals (and no new picture)
+        if p.proposals is not None:
+            return p.proposals  # taken up or carried over: that capture's proposals (and no new picture)
         reachable = m.reach.reachable if m.method.push else None
         props = m.scorer.score(p.observation, reachable=reachable, rng=m.rng, segmentation=p.segmentation)
         path = m.picture_path("proposals")
@@ -254,5 +320,6 @@ class Propose(JobLeaf):
     def finish(self, props) -> Status:
         m = self.mission
         m.proposals = props
+        m.perception.proposals = props
         self.feedback_message = f"{len(props.grasps)} grasps, {len(props.suctions)} suctions, {len(props.pushes)} pushes"
         return Status.SUCCESS

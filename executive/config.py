@@ -1306,6 +1306,10 @@ class MissionConfig:
     settle_depth_change: float  # [m] a pixel changed when its depth moved more than this
     settle_max_pixels: int  # the scene is still when at most this many pixels changed
     settle_max_frames: int  # capture anyway after this many frames
+    carry_over: bool  # a still scene that differs from the latest capture's only where instances were taken away goes on with that capture
+    carry_over_fraction: float  # an instance is taken away when this fraction of its points' pixels changed and show the table
+    carry_over_radius: float  # [m] a changed pixel must lie this close (xy) to a taken-away instance's point
+    carry_over_moved_fraction: float  # an instance with more than this fraction of its points' pixels changed (not taken away) moved
     attempt_budgets: tuple[tuple[int, int], ...]  # (objects, budget) pairs of the paper's protocol
     extra_attempts: int  # budget for other object counts: N + this
 
@@ -1337,6 +1341,10 @@ class MissionConfig:
         _check(0.0005 <= self.settle_depth_change <= 0.1, "settle_depth_change", f"must be in [0.0005, 0.1] m, got {self.settle_depth_change}")
         _check(0 <= self.settle_max_pixels <= 100000, "settle_max_pixels", f"must be in [0, 100000], got {self.settle_max_pixels}")
         _check(1 <= self.settle_max_frames <= 100, "settle_max_frames", f"must be in [1, 100], got {self.settle_max_frames}")
+        _check(0.5 <= self.carry_over_fraction <= 1.0, "carry_over_fraction", f"must be in [0.5, 1], got {self.carry_over_fraction}")
+        _check(0.0 <= self.carry_over_moved_fraction <= 0.5, "carry_over_moved_fraction",
+               f"must be in [0, 0.5], got {self.carry_over_moved_fraction}")
+        _check(0.001 <= self.carry_over_radius <= 0.05, "carry_over_radius", f"must be in [0.001, 0.05] m, got {self.carry_over_radius}")
         _check(0.002 <= self.release_opening <= 0.05, "release_opening", f"must be in [0.002, 0.05] m, got {self.release_opening}")
         _check(0.0 <= self.release_wait_s <= 5.0, "release_wait_s", f"must be in [0, 5] s, got {self.release_wait_s}")
         _check(0.1 <= self.engage_timeout_s <= 10.0, "engage_timeout_s", f"must be in [0.1, 10] s, got {self.engage_timeout_s}")

@@ -281,6 +281,13 @@ mission:
   settle_depth_change: 0.003       # [m]
   settle_max_pixels: 30
   settle_max_frames: 8
+  # A still scene that differs from the latest capture's only where whole instances were taken away (the
+  # table shows there now) goes on with that capture, less those instances' points and proposals:
+  # no new capture, segmentation or proposals (perception/scene_change.py). Anything else moved: capture.
+  carry_over: true
+  carry_over_fraction: 0.9         # of an instance's points whose pixels changed and show the table: it was taken away
+  carry_over_radius: 0.01          # [m] every other changed pixel lies this close (xy) to a taken-away instance's point
+  carry_over_moved_fraction: 0.03  # an instance with more changed points than this (and than 2) moved: capture anew
   attempt_budgets: [[14, 19], [17, 22], [20, 25]]   # the paper's Table IV protocol
   extra_attempts: 5                # other object counts: N + 5
 # --- end mission ---

@@ -85,6 +85,10 @@ class DepthSensor:
         r.disable_depth_rendering()
         return depth
 
+    def world_points(self, depth: np.ndarray) -> np.ndarray:
+        """(H, W, 3) float32 world points [m] of a camera-frame ``depth`` image (H, W) [m] of this camera."""
+        return self._rays_world * np.asarray(depth, np.float32)[..., None] + self._origin
+
     def render_rgb(self) -> np.ndarray:
         """(H, W, 3) uint8 colour picture from the same camera (for people; not part of a capture)."""
         r = self._renderer

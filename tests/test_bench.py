@@ -70,7 +70,8 @@ def test_sweep_records_one_line_per_run_on_the_same_scene(serial_sweep):
         events = read_events(serial_sweep / "runs" / r["key"] / "mission.jsonl")
         again = summarize(events)
         assert {k: r[k] for k in again} == again
-        assert r["event_counts"]["perceive"] == sum(e["event"] == "perceive" and not e.get("reused") for e in events)
+        assert r["event_counts"]["perceive"] == sum(e["event"] == "perceive" and not e.get("reused") and not e.get("carried_over")
+                                                    for e in events)
         assert r["event_counts"].get("perceive_reused", 0) == sum(e["event"] == "perceive" and bool(e.get("reused")) for e in events)
     pgs, suction = records
     assert pgs["actions"] == {"grasp": True, "suction": True, "push": True}

@@ -3,6 +3,7 @@
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from executive.cli import main
@@ -321,6 +322,52 @@ def test_a_cycle_that_moved_nothing_takes_up_the_capture_before(tmp_path):
     fresh = [i for i in perceive if not events[i].get("reused")]
     assert len(fresh) >= summary["attempts"]
     assert summarize(events) == {k: summary[k] for k in summarize(events)}
+
+
+def test_a_pick_that_moved_nothing_else_carries_the_capture_over(tmp_path):
+    """After each clean pick of the three-object scene, the only change on the table is the picked
+    object gone: the next perception step carries the capture over (no capture, segmentation or
+    proposals) with that instance's points and proposals left out; the others' are the capture's own.
+    With ``carry_over`` off every step captures anew, and the mission picks the same objects."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    def mission(carry_over: bool, out):
+        cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "mission": {"carry_over": carry_over}})
+        m = Mission(cfg, load_scene(SCENE, cfg), seed=0, out_dir=out)
+        steps = []  # every perception step, once it has its proposals
+        while not m.done:
+            m.tick()
+            if m.proposals is not None and (not steps or steps[-1] is not m.perception):
+                steps.append(m.perception)
+        return m.close(), steps, read_events(out / "mission.jsonl")
+
+    summary, steps, events = mission(True, tmp_path / "on")
+    assert summary["removed"] == 3 and summary["end_reason"] == "table clear"
+    picked = [e["instance"] for e in events if e["event"] == "attempt" and e["success"]]
+    carried = [p for p in steps if p.full is not None]
+    assert carried, "no step carried a capture over"
+    for p in carried:
+        full = p.full
+        assert set(p.removed) <= set(picked)
+        kept = [i.id for i in full.segmentation.instances if i.id not in p.removed]
+        assert [i.id for i in p.segmentation.instances] == kept
+        for inst in p.segmentation.instances:  # the same points, renumbered
+            np.testing.assert_array_equal(p.capture.cloud[inst.points], full.capture.cloud[full.segmentation.instance(inst.id).points])
+        g, g0 = p.proposals.grasps, full.proposals.grasps
+        np.testing.assert_array_equal(g.T_world_tcp, g0.T_world_tcp[np.isin(g0.instance, kept)])
+        s, s0 = p.proposals.suctions, full.proposals.suctions
+        np.testing.assert_array_equal(p.capture.cloud[s.point_index], full.capture.cloud[s0.point_index[np.isin(s0.instance, kept)]])
+        assert len(p.capture.cloud) == len(full.capture.cloud) - np.isin(full.segmentation.labels, p.removed).sum()
+    perceive = [e for e in events if e["event"] == "perceive"]
+    assert sum(bool(e.get("carried_over")) for e in perceive) == len(carried)
+    assert len(list((tmp_path / "on" / "perception").glob("proposals_*.png"))) == len(steps) - len(carried)
+
+    summary_off, steps_off, events_off = mission(False, tmp_path / "off")
+    assert all(p.full is None for p in steps_off) and not any(e.get("carried_over") for e in events_off)
+    held = sorted(e["object"] for e in events if e["event"] == "attempt" and e["success"])
+    assert held == sorted(e["object"] for e in events_off if e["event"] == "attempt" and e["success"])
 
 
 def test_a_blocked_arm_backs_out_the_way_it_came():

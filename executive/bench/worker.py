@@ -107,7 +107,8 @@ def make_record(run, summary: dict, mission, setup_s: float, run_s: float, load:
     ``key``, ``repeat``, ``scene_seed``, ``base_seed``, ``scorer``, ``max_attempts``, ``config_digest``;
     ``budget`` (the attempt budget applied); ``actions`` (which of grasp / suction / push the method may
     use); ``event_counts`` (events of ``mission.jsonl`` by kind, for per-call latencies; a perception
-    that took up the capture before counts as ``perceive_reused``);
+    that took up the capture before counts as ``perceive_reused``, one that carried a capture over as
+    ``perceive_carried_over``);
     ``plan_call_ms`` (:func:`plan_call_stats`, machine-dependent);
     ``setup_wall_s`` [s] (config, scene, world build and settling, planners, before the mission clock
     starts); ``run_wall_s`` [s] (all of it); ``real_time_factor`` (sim time / mission wall time);
@@ -119,7 +120,8 @@ def make_record(run, summary: dict, mission, setup_s: float, run_s: float, load:
     m = mission.method
     # Perception steps that took up the capture before (nothing had moved) are counted apart: they cost
     # no sensing or proposals, and the per-call latencies are those of real captures.
-    counts = Counter("perceive_reused" if e.get("reused") else e["event"] for e in mission.log.events)
+    counts = Counter("perceive_reused" if e.get("reused") else "perceive_carried_over" if e.get("carried_over") else e["event"]
+                     for e in mission.log.events)
     record = {"key": run.key, **summary}
     record.update({
         "repeat": run.repeat,
