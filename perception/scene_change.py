@@ -107,7 +107,8 @@ def scene_change(
     r, c = np.nonzero(changed)
     explained = np.zeros(len(r), dtype=bool)
     if removed and len(r):
-        tree = cKDTree(np.asarray(xyz_ref)[rows[np.isin(labels, removed)], cols[np.isin(labels, removed)], :2])
+        gone_pts = np.isin(labels, removed)
+        tree = cKDTree(np.asarray(xyz_ref)[rows[gone_pts], cols[gone_pts], :2])
         before = np.asarray(xyz_ref)[r, c, :2]
         finite = np.all(np.isfinite(before), axis=1)
         near = np.zeros(len(r), dtype=bool)
@@ -148,8 +149,9 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
     def per_point(a):
         return None if a is None or len(a) != n_old else np.asarray(a)[keep]
 
+    gone = set(removed.tolist())
     instances = tuple(Instance(inst.id, inst.centroid, new_index[np.asarray(inst.points, dtype=int)])
-                      for inst in segmentation.instances if inst.id not in set(removed.tolist()))
+                      for inst in segmentation.instances if inst.id not in gone)
     seg_kw = dict(instances=instances, labels=labels[keep])
     if segmentation.dense_labels is not None:
         dense_keep = ~np.isin(segmentation.dense_labels, removed)
@@ -169,7 +171,7 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
         g = g.take(np.flatnonzero(~np.isin(g.instance, removed)))
         s = s.take(np.flatnonzero(~np.isin(s.instance, removed)))
         s = dataclasses.replace(s, point_index=new_index[np.asarray(s.point_index, dtype=int)]) if len(s) else s
-        pushes = tuple(p for p in proposals.pushes if p.object not in set(removed.tolist()))
+        pushes = tuple(p for p in proposals.pushes if p.object not in gone)
         props = dataclasses.replace(proposals, grasps=g, suctions=s, segmentation=seg, pushes=pushes,
                                     point_suction_score=_per_point_or(proposals.point_suction_score, keep, n_old),
                                     normals=_per_point_or(proposals.normals, keep, n_old))
