@@ -960,8 +960,9 @@ class SettleConfig:
 class SceneConfig:
     """Random cluttered scenes (``robot.scene.random_scene``) and scene loading.
 
-    Object centres are sampled over the table but only where an arm can act: within ``reach_radius``
-    [m] of either shoulder (world xy of the shoulder axes; the envelope of the reach analysis, see
+    Object centres are sampled over the table but only where an arm can act: each object's footprint
+    (its top-view bounding disc when dropped) lies wholly within ``reach_radius`` [m] of either shoulder
+    (world xy of the shoulder axes; the envelope of the reach analysis, see
     ``benchmarks/results/reach_analysis.json`` and ``docs/reach_map.png``).
     """
 
@@ -969,7 +970,7 @@ class SceneConfig:
     family_weights: FamilyWeightsConfig
     shoulder_left_xy: tuple[float, float]  # [m] world xy of the left shoulder (joint 1 axis)
     shoulder_right_xy: tuple[float, float]  # [m]
-    reach_radius: float  # [m] object centres lie within this of at least one shoulder
+    reach_radius: float  # [m] object footprints lie within this of at least one shoulder
     edge_margin: float  # [m] least distance of an object centre from the table edge
     cluster_probability: float  # [-] chance that an object is placed against one already placed
     drop_clearance: float  # [m] vertical gap between an object and what lies under it when dropped

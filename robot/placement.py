@@ -3,7 +3,8 @@ against and on top of each other, never interpenetrating before the drop.
 
 Each object gets a random yaw, its resting orientation (plus a small tilt) and a centre sampled
 uniformly over the table (or, with ``cluster_probability``, against an object already placed), kept
-only where it lies ``edge_margin`` inside the table and within ``reach_radius`` of a shoulder. Its
+only where it lies ``edge_margin`` inside the table and its whole footprint within ``reach_radius`` of a
+shoulder (an object reaching farther out cannot be pushed inward: the push starts behind it). Its
 drop height puts the bottom of its bounding box ``drop_clearance`` above the highest footprint it
 overlaps (footprints are the convex hulls of the bounding boxes seen from above), so overlapping
 objects start stacked and fall onto each other.
@@ -87,9 +88,9 @@ class Footprint:
     radius: float  # [m] of the footprint about the centre
 
 
-def in_reach(xy: np.ndarray, scene_cfg: SceneConfig) -> bool:
-    """Whether world point ``xy`` lies within ``reach_radius`` of either shoulder."""
-    r = scene_cfg.reach_radius
+def in_reach(xy: np.ndarray, scene_cfg: SceneConfig, radius: float = 0.0) -> bool:
+    """Whether a disc of ``radius`` [m] about world point ``xy`` lies within ``reach_radius`` of either shoulder."""
+    r = scene_cfg.reach_radius - radius
     return bool(min(np.linalg.norm(np.asarray(xy) - np.asarray(s)) for s in (scene_cfg.shoulder_left_xy, scene_cfg.shoulder_right_xy)) <= r)
 
 
@@ -98,15 +99,17 @@ def inside_table(xy: np.ndarray, table: TableConfig, margin: float) -> bool:
     return bool(x0 + margin <= xy[0] <= x1 - margin and y0 + margin <= xy[1] <= y1 - margin)
 
 
-def sample_free_xy(rng: np.random.Generator, table: TableConfig, scene_cfg: SceneConfig, tries: int = 10000) -> np.ndarray:
-    """A centre uniformly over the table (``edge_margin`` inside) and within reach."""
+def sample_free_xy(rng: np.random.Generator, table: TableConfig, scene_cfg: SceneConfig, radius: float = 0.0,
+                   tries: int = 10000) -> np.ndarray:
+    """A centre uniformly over the table (``edge_margin`` inside) whose disc of ``radius`` [m] lies within reach."""
     (x0, x1), (y0, y1) = table.x_range, table.y_range
     m = scene_cfg.edge_margin
     for _ in range(tries):
         xy = np.array([rng.uniform(x0 + m, x1 - m), rng.uniform(y0 + m, y1 - m)])
-        if in_reach(xy, scene_cfg):
+        if in_reach(xy, scene_cfg, radius):
             return xy
-    raise ValueError("no point of the table lies within scene.reach_radius of a shoulder; enlarge it or move the table")
+    raise ValueError(f"no object of footprint radius {radius:.3f} m fits on the table within scene.reach_radius "
+                     f"({scene_cfg.reach_radius} m) of a shoulder; enlarge it or move the table")
 
 
 def drop_pose(obj: SceneObject, R_rest: np.ndarray, rng: np.random.Generator, table: TableConfig,
@@ -124,11 +127,11 @@ def drop_pose(obj: SceneObject, R_rest: np.ndarray, rng: np.random.Generator, ta
             ang = rng.uniform(-np.pi, np.pi)
             d = (radius + other.radius) * rng.uniform(0.35, 1.0)
             cand = other.center_xy + d * np.array([np.cos(ang), np.sin(ang)])
-            if inside_table(cand, table, scene_cfg.edge_margin) and in_reach(cand, scene_cfg):
+            if inside_table(cand, table, scene_cfg.edge_margin) and in_reach(cand, scene_cfg, radius):
                 xy = cand
                 break
     if xy is None:
-        xy = sample_free_xy(rng, table, scene_cfg)
+        xy = sample_free_xy(rng, table, scene_cfg, radius)
     poly = poly_rel + xy
     base = max([f.top_z for f in placed if polygons_overlap(poly, f.polygon)], default=0.0)
     z = base + scene_cfg.drop_clearance - corners[:, 2].min()

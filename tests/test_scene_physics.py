@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from executive.config import load_config
-from robot.placement import in_reach, inside_table
+from robot.placement import box_corners, in_reach, inside_table, local_bounds
 from robot.scene import (build_scene_world, compile_scene_world, export_scene_xml, load_scene, random_scene, save_scene,
                          settle_world, settled_scene)
 from robot.settle import object_speeds
@@ -68,9 +68,15 @@ def test_settled_objects_are_at_rest_on_the_table_within_reach(small_cfg, settle
     table, scfg = world.cfg.world.table, world.cfg.scene
     for name, (p, _) in object_poses(world).items():
         assert inside_table(p[:2], table, 0.0) and p[2] > 0, name
-    # Centres were sampled within reach; a settled object rolls or slides a little at most.
+    # Drop poses: each footprint (top-view disc of the rotated bounding box) lies wholly within reach.
+    shoulders = np.array([scfg.shoulder_left_xy, scfg.shoulder_right_xy])
     for o in settled[0].objects:
-        assert in_reach(o.T_world_object[:2, 3], scfg) and inside_table(o.T_world_object[:2, 3], table, scfg.edge_margin)
+        T = o.T_world_object
+        corners_xy = (box_corners(local_bounds(o)) @ T[:3, :3].T)[:, :2]
+        radius = float(np.max(np.linalg.norm(corners_xy, axis=1)))
+        far = np.min(np.linalg.norm(T[:2, 3] - shoulders, axis=1)) + radius
+        assert far <= scfg.reach_radius + 1e-9, (o.name, far)
+        assert in_reach(T[:2, 3], scfg, radius) and inside_table(T[:2, 3], table, scfg.edge_margin)
     # Stepping on (with the world's own step and solver) moves nothing by more than a millimetre.
     before = object_poses(world)
     for _ in range(int(0.3 / world.model.opt.timestep)):
