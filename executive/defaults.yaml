@@ -115,16 +115,18 @@ scene:
   objects: 14                      # default object count of a random scene (the paper: 14, 17, 20)
   # Relative frequency of each object-library family (`pgs objects` lists them).
   family_weights: {small_thin: 1.0, wide_flat: 1.0, porous: 0.8, medium: 1.0, heavy: 0.3}
-  # Object centres lie within reach_radius of a shoulder (joint-1 axis, yumi.yaml). From
-  # benchmarks/results/reach_analysis.json: the one-arm top-down bands end 0.49-0.54 m from the
-  # shoulder, the tilted-push strip 0.52-0.59 m; 0.55 m keeps every centre some tool reaches and
-  # leaves out the far corners. A centre beyond the top-down band can rarely be pushed inward (the
-  # push starts behind the object, farther out still): most objects a mission leaves lie there.
-  # 0.50 m (measured on twenty seeds) left fewer objects but made scenes more cluttered (CR 0.88 ->
-  # 0.90, SR 0.84 -> 0.81).
+  # Every object's footprint (the top-view disc of its bounding box when dropped) lies within
+  # reach_radius of a shoulder (joint-1 axis, yumi.yaml). From benchmarks/results/reach_analysis.json:
+  # the one-arm top-down bands end 0.49-0.54 m from the shoulder, the tilted-push strip 0.52-0.59 m.
+  # An object beyond the top-down band must be pushed inward, and the push starts behind it: the tool
+  # (half-width ~1 cm) a protecting 2 cm beyond the object's far edge, so the far edge may lie at most
+  # ~0.54 m out. Until the eleventh session the rule was "centre within 0.55 m": over forty missions
+  # (code b9381b1) 98 % of the objects whose far edge lay within 0.45 m were removed, 79-86 % at
+  # 0.50-0.54 m, 67 % at 0.54-0.58 m and 8 % at 0.58-0.60 m. 0.50 m on the centre (twenty seeds, an
+  # earlier session) left fewer objects but made scenes more cluttered.
   shoulder_left_xy: [0.054, 0.0725]   # [m]
   shoulder_right_xy: [0.054, -0.0725] # [m]
-  reach_radius: 0.55               # [m]
+  reach_radius: 0.54               # [m]
   edge_margin: 0.03                # [m] object centre to table edge, at least
   cluster_probability: 0.45        # [-] chance to drop an object against (or onto) one already placed
   drop_clearance: 0.004            # [m] gap under an object when it is dropped
@@ -258,7 +260,7 @@ mission:
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
-  max_unsealed_suctions: 2         # suctions on an object in which no vacuum built at all (the cup where it should be), then no more suction on it (a porous or woven top)
+  max_unsealed_suctions: 1         # suctions on an object in which no vacuum built at all (the cup where it should be), then no more suction on it (a porous or woven top; over 120 missions every such suction was on a porous object, and the second one failed too)
   max_failed_attempts_per_object: 2
   max_unmapped_candidates: 3       # then this many the reachability map calls out of reach (exact IK decides)
   max_candidates: 8                # prehensile proposals tried with IK + plan per selection (best first)
