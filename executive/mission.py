@@ -17,6 +17,7 @@ The simulator's ground truth (which object moved where) is read for the event lo
 from __future__ import annotations
 
 import dataclasses
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
@@ -253,15 +254,15 @@ class Mission:
                       purpose=purpose, duration_s=round(float(trajectory.duration), 3) if trajectory is not None else None)
 
     def arm_in_view(self, arm: str) -> bool:
-        """Whether any part of ``arm`` (links and tool, by bounding spheres) is in the overhead camera's view."""
+        """Whether ``arm`` (links and tool) shows in the scene cloud or hides part of it from the overhead
+        camera: a quick test of its bounding spheres against the camera's view of the table volume (the
+        sensor's crop box) first; where a sphere reaches into it, the arm's pixels in an ideal render of
+        the robot (geom ids) against the pixels that see the table volume: the table top, the latest
+        capture's points in the volume, and the rendered points in it (the arm's own). An arm over its
+        drop-off bin whose elbow only passes over the table's back edge, above everything, may stay."""
         import pinocchio as pin
 
         if self._view is None:
-            from perception.camera import PinholeCamera
-            from robot.world import OVERHEAD_CAMERA
-
-            w, h = self.cfg.world.camera.resolution
-            camera = PinholeCamera.from_mujoco(self.world.model, self.world.data, OVERHEAD_CAMERA, w, h)
             gm = self.robot.geom_model
             radii, ids = {"left": [], "right": []}, {"left": [], "right": []}
             for k, g in enumerate(gm.geometryObjects):
@@ -278,13 +279,43 @@ class Mission:
                     rad = float(geo.radius)
                 radii[side].append(rad)
                 ids[side].append(k)
-            self._view = (camera, {a: (np.array(ids[a]), np.array(radii[a])) for a in ids}, self.robot.geom_model.createData())
-        camera, parts, gdata = self._view
+            self._view = ({a: (np.array(ids[a]), np.array(radii[a])) for a in ids}, self.robot.geom_model.createData(),
+                          {a: self._mujoco_arm_geoms(a) for a in ("left", "right")})
+        parts, gdata, mj_geoms = self._view
         ids, radii = parts[arm]
         model, data = self.robot.model, self.robot.model.createData()
         pin.updateGeometryPlacements(model, data, self.robot.geom_model, gdata, self.q_full())
         centres = np.array([gdata.oMg[int(k)].translation for k in ids])
-        return bool(np.any(camera.spheres_in_view(centres, radii)))
+        table, sensor = self.cfg.world.table, self.cfg.sensor
+        (x0, x1), (y0, y1), g = table.x_range, table.y_range, sensor.crop_margin
+        lo, hi = (x0 - g, y0 - g, sensor.crop_z[0]), (x1 + g, y1 + g, sensor.crop_z[1])
+        if not np.any(self.sensor.camera.spheres_in_view_of_box(centres, radii, lo, hi)):
+            return False
+        from perception.cloud import table_volume_mask
+
+        # The sensor's GL context lives on the job thread: render there (this runs in a job, or waits for one).
+        on_job_thread = threading.current_thread().name.startswith("pgs-job")
+        depth, geom_ids = self.sensor.render_geoms() if on_job_thread else self._executor.submit(self.sensor.render_geoms).result()
+        arm_px = np.isin(geom_ids, mj_geoms[arm])
+        if not arm_px.any():
+            return False
+        seen = self.sensor.table_top_pixels() | table_volume_mask(self.sensor.world_points(depth), table, sensor.crop_z, g)
+        if self.perception is not None:
+            seen |= table_volume_mask(self.perception.capture.xyz_world, table, sensor.crop_z, g)
+        return bool(np.any(arm_px & seen))
+
+    def _mujoco_arm_geoms(self, arm: str) -> np.ndarray:
+        """Ids of the MuJoCo geoms on ``arm``'s bodies (its first joint's body and every body below it)."""
+        m = self.world.model
+        root = int(m.jnt_bodyid[m.joint(self.robot.joint_names(arm)[0]).id])
+        bodies = []
+        for b in range(m.nbody):
+            k = b
+            while k > 0 and k != root:
+                k = int(m.body_parentid[k])
+            if k == root:
+                bodies.append(b)
+        return np.flatnonzero(np.isin(m.geom_bodyid, bodies))
 
     def drop_configuration(self, arm: str) -> np.ndarray | None:
         """The arm's 7 joints [rad] with the tool over its drop-off bin at ``world.dropoff.release_height``,

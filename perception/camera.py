@@ -69,6 +69,20 @@ class PinholeCamera:
             outside |= (c - t * z) / np.sqrt(1.0 + t * t) > r
         return ~outside
 
+    def spheres_in_view_of_box(self, centres_world: np.ndarray, radii: np.ndarray, box_lo, box_hi) -> np.ndarray:
+        """(N,) bool: which spheres (world centres (N, 3), radii (N,) [m]) reach into the camera's view of
+        the world box ``[box_lo, box_hi]`` [m]: the convex hull of the camera centre and the box. Only
+        something in it can show inside the box or hide part of it from the camera; conservative near the
+        hull's edges (a sphere is outside when it lies beyond one face plane by its radius)."""
+        from scipy.spatial import ConvexHull
+
+        lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        hull = ConvexHull(np.vstack([corners, self.T_world_camera[:3, 3]]))
+        n, d = hull.equations[:, :3], hull.equations[:, 3]  # outward unit normals: n . x + d <= 0 inside
+        signed = np.atleast_2d(centres_world) @ n.T + d
+        return ~np.any(signed > np.asarray(radii, float)[:, None], axis=1)
+
     def pixel_of(self, p_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Nearest pixel ``(rows, cols)`` (int arrays) of world points (may lie outside the image)."""
         uv, _ = self.project(p_world)

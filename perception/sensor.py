@@ -60,6 +60,7 @@ class DepthSensor:
         self._origin = self.camera.T_world_camera[:3, 3].astype(np.float32)
         self._lut = segmentation_lut(world)
         self._geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
+        self._table_top: np.ndarray | None = None
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """Ideal ``depth`` (H x W float32 [m], background at the far clip) and ``seg`` (H x W int32)
@@ -74,6 +75,32 @@ class DepthSensor:
         ids, types = raw[..., 0], raw[..., 1]
         seg = np.where(types == self._geom_type, self._lut[ids], SEG_BACKGROUND).astype(np.int32)
         return depth, seg
+
+    def render_geoms(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ideal ``depth`` (H x W float32 [m]) and the id of the geom seen at each pixel (H x W int32, -1
+        where none): which pixels a part of the robot covers (``robot_pixels``)."""
+        r = self._renderer
+        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
+        r.enable_depth_rendering()
+        depth = r.render().copy()
+        r.enable_segmentation_rendering()
+        raw = r.render()
+        r.disable_segmentation_rendering()
+        ids = np.where(raw[..., 1] == self._geom_type, raw[..., 0], -1).astype(np.int32)
+        return depth, ids
+
+    def table_top_pixels(self) -> np.ndarray:
+        """(H, W) bool: pixels whose ray meets the table top (world z = 0 inside the table's rectangle)."""
+        if self._table_top is None:
+            (x0, x1), (y0, y1) = self.cfg.world.table.x_range, self.cfg.world.table.y_range
+            rz = self._rays_world[..., 2]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = np.where(rz < 0, -self._origin[2] / rz, np.nan)
+            x = self._origin[0] + t * self._rays_world[..., 0]
+            y = self._origin[1] + t * self._rays_world[..., 1]
+            with np.errstate(invalid="ignore"):
+                self._table_top = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        return self._table_top
 
     def render_depth(self) -> np.ndarray:
         """Ideal ``depth`` alone (H x W float32 [m], background at the far clip), as :meth:`render`

@@ -503,3 +503,34 @@ def test_an_approach_from_over_the_bin_leaves_it_before_going_down(tmp_path):
         if np.all(np.abs(m.backend.T_world_tcp(arm)[:2, 3] - centre) <= half):
             assert lowest_point_z(m, arm) >= lid[0, 2]
     m.close()
+
+
+def test_an_arm_over_its_bin_stays_unless_it_hides_the_table_volume():
+    """Retract's test: the right arm over its bin with the elbow above the table's back edge (its
+    bounding spheres reach into the camera's view of the table volume) covers no pixel that sees the
+    volume, so it may stay; another configuration over the bin covers some and must go home."""
+    import mujoco
+    import numpy as np
+
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    assert not m.arm_in_view("left") and not m.arm_in_view("right")  # home
+    d = m.world.data
+
+    def put(q):
+        d.qpos[m.backend._qadr["right"]] = q
+        mujoco.mj_forward(m.world.model, d)
+
+    # Both tool poses over the bin (0.04, -0.40, 0.20): the camera sees the first elbow beside the
+    # table volume, the second one in front of it.
+    stays = [1.5199, -1.018, 2.8208, 0.2346, -1.0087, -1.1161, -1.1121]
+    goes = [1.9539, -1.4017, 2.1827, 0.1889, -0.6568, -1.5359, -1.9065]
+    for q, in_view in ((stays, False), (goes, True)):
+        put(q)
+        assert np.allclose(m.robot.fk(m.q_full(), m.robot.tcp_frame("right"))[:3, 3], [0.04, -0.40, 0.20], atol=2e-3)
+        assert m.arm_in_view("right") is in_view
+    m.close()

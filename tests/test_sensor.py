@@ -246,3 +246,23 @@ def test_farthest_point_sampling_matches_exact_fps_coverage():
     exact = cKDTree(pts[chosen]).query(pts)[0].max()
     assert cover < 1.05 * exact
     assert np.array_equal(farthest_point_indices(pts[:100], 150), np.arange(100))
+
+
+def test_spheres_in_view_of_a_box_are_those_in_the_hull_of_the_camera_and_the_box():
+    # Camera 1 m above the centre of a 0.2 x 0.2 x 0.1 m box, looking down (OpenCV axes: z down).
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[:3, 3] = [0.0, 0.0, 1.0]
+    cam = PinholeCamera(640, 480, np.array([[500.0, 0, 319.5], [0, 500.0, 239.5], [0, 0, 1]]), T)
+    lo, hi = (-0.1, -0.1, 0.0), (0.1, 0.1, 0.1)
+    # The hull's half-width at height 0.6 m: 0.1 * (1 - 0.6) / (1 - 0.1) = 0.0444 m.
+    centres = np.array([[0.0, 0.0, 0.5],     # between the camera and the box
+                        [0.5, 0.0, 0.05],    # beside the box, in the camera's image but hiding nothing
+                        [0.06, 0.0, 0.6],    # 15.6 mm outside the hull's side face (its normal tilts) ...
+                        [0.06, 0.0, 0.6],    # ... reached with a 20 mm radius
+                        [0.16, 0.0, 0.05],   # touching the box's side
+                        [0.0, 0.0, 1.2]])    # behind the camera
+    radii = np.array([0.01, 0.01, 0.01, 0.02, 0.07, 0.01])
+    assert cam.spheres_in_view_of_box(centres, radii, lo, hi).tolist() == [True, False, False, True, True, False]
+    # The whole image frustum holds the second sphere: the box test is the narrower one.
+    assert cam.spheres_in_view(centres[1:2], radii[1:2]).tolist() == [True]
