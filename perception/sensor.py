@@ -77,8 +77,8 @@ class DepthSensor:
         return depth, seg
 
     def render_geoms(self) -> tuple[np.ndarray, np.ndarray]:
-        """Ideal ``depth`` (H x W float32 [m]) and the id of the geom seen at each pixel (H x W int32, -1
-        where none): which pixels a part of the robot covers (``robot_pixels``)."""
+        """Ideal ``depth`` (H x W float32 [m]) and the id of the MuJoCo geom seen at each pixel (H x W
+        int32, -1 where none): which pixels a part of the robot covers."""
         r = self._renderer
         r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
         r.enable_depth_rendering()
