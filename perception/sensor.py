@@ -65,15 +65,8 @@ class DepthSensor:
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """Ideal ``depth`` (H x W float32 [m], background at the far clip) and ``seg`` (H x W int32)
         at the world's current state."""
-        r = self._renderer
-        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
-        r.enable_depth_rendering()
-        depth = r.render().copy()
-        r.enable_segmentation_rendering()
-        raw = r.render()
-        r.disable_segmentation_rendering()
-        ids, types = raw[..., 0], raw[..., 1]
-        seg = np.where(types == self._geom_type, self._lut[ids], SEG_BACKGROUND).astype(np.int32)
+        depth, geoms = self.render_geoms()
+        seg = np.where(geoms >= 0, self._lut[geoms], SEG_BACKGROUND).astype(np.int32)
         return depth, seg
 
     def render_geoms(self) -> tuple[np.ndarray, np.ndarray]:
