@@ -1199,11 +1199,13 @@ class PushProposalConfig:
     tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down; tilted leans away from the shoulder)
     path_clearance: float  # [m] the swept tool and object must stay this far from other instances
     plough_factor: float  # [-] score factor of a push that shoves neighbours along (0: never proposed)
+    max_setback: float  # [m] a tool start that would come down on a neighbour moves back behind it, at most this far (a shove; 0: never)
     table_margin: float  # [m] the pushed object must stay this far inside the table edges
     top_k_reach: int  # [-] proposals per instance and tool checked for reach
 
     def __post_init__(self):
         _check(0.0 <= self.plough_factor <= 1.0, "plough_factor", f"must be in [0, 1], got {self.plough_factor}")
+        _check(0.0 <= self.max_setback <= 0.2, "max_setback", f"must be in [0, 0.2] m, got {self.max_setback}")
         _check(self.center is None or len(self.center) == 2, "center", "needs [x, y] or null")
         _check(0.0 <= self.protect_distance <= 0.1, "protect_distance", f"must be in [0, 0.1] m, got {self.protect_distance}")
         _check(0.0 <= self.height <= 0.1, "height", f"must be in [0, 0.1] m, got {self.height}")

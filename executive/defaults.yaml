@@ -233,6 +233,7 @@ proposals:
     tilts_deg: [0.0, 30.0]
     path_clearance: 0.005          # [m]
     plough_factor: 0.3             # score factor of a push that shoves neighbours along (0: such pushes are never proposed)
+    max_setback: 0.06              # [m] a tool start on a neighbour moves back behind it (in 1 cm steps), at most this far: the push shoves that neighbour along (scored by plough_factor; 0: never)
     table_margin: 0.02             # [m]
     top_k_reach: 3
   labels:                          # dense training labels from the meshes (perception/labels.py)

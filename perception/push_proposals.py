@@ -9,7 +9,9 @@ the paper is built from the segmentation:
 * start: the object's farthest point against the push direction (along the line through its
   centroid), plus the protecting distance and the tool's radius, at the push height: the tool's
   lowest point half the object's observed height above the table, between ``min_height`` and
-  ``height`` (a 3 mm wire is pushed at its middle, not ridden over);
+  ``height`` (a 3 mm wire is pushed at its middle, not ridden over); where the tool would come down
+  on a neighbour there, it starts behind that neighbour instead (up to ``max_setback`` farther back)
+  and shoves it along (scored as a plough, below);
 * stroke ``d``: the shortest multiple of ``stroke_step`` after which the object's own proposals,
   moved with it, are reachable by the picking arm (plus ``overshoot``); the tool travels the
   protecting distance and then ``d``;
@@ -191,8 +193,9 @@ def propose_pushes(
                     back = float(s_obj.min())
                     start = c + (back - cfg.protect_distance - tool.half_width) * u
                     end = start + (cfg.protect_distance + stroke) * u
-                    if _tool_hits(other_xy, other_h, c, u, start, start, tool, cfg, h_push):
-                        continue  # the tool would come down on a neighbour
+                    start = _clear_start(other_xy, other_h, c, u, start, end, tool, cfg, h_push, table_x, table_y)
+                    if start is None:
+                        continue  # the tool would come down on a neighbour, however far back
                     tool_ploughs = _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg, h_push)
                     if tool_ploughs and cfg.plough_factor <= 0.0:
                         continue
@@ -287,6 +290,28 @@ def _tool_hits(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushPro
     house = (s >= -tool.housing_radius) & (s <= length + tool.housing_radius) & (np.abs(r) <= tool.housing_radius)
     house &= other_h >= housing_bottom - cl
     return bool(np.any(tip | house))
+
+
+def _clear_start(other_xy, other_h, c, u, start, end, tool: PushTool, cfg: PushProposalConfig, height: float,
+                 table_x, table_y) -> np.ndarray | None:
+    """The tool's start [m]: ``start`` where the tool comes down clear of other instances; else moved
+    back against ``u`` in 1 cm steps, at most ``cfg.max_setback``, to the first place clear of them:
+    the stroke to ``end`` then shoves the neighbours between along, ahead of the tool, and those must
+    stay on the table when moved as far as the tool travels. None when there is no such start."""
+    if not _tool_hits(other_xy, other_h, c, u, start, start, tool, cfg, height):
+        return start
+    for back in np.arange(0.01, cfg.max_setback + 1e-9, 0.01):
+        s0 = start - back * u
+        if _tool_hits(other_xy, other_h, c, u, s0, s0, tool, cfg, height):
+            continue
+        rel = other_xy - s0
+        s, r = rel @ u, rel @ np.array([-u[1], u[0]])
+        shoved = (s >= 0.0) & (s <= back + tool.half_width) & (np.abs(r) <= tool.housing_radius)
+        travel = float(np.linalg.norm(end - s0))
+        if shoved.any() and not _on_table(other_xy[shoved] + travel * u, table_x, table_y, 0.0):
+            return None
+        return s0
+    return None
 
 
 def _image_form(project, start: np.ndarray, end: np.ndarray, z: float) -> tuple[float, float, float, float]:

@@ -143,3 +143,29 @@ def test_image_form_matches_the_world_form(cfg, scorer):
     assert d == pytest.approx(np.linalg.norm(uv[1] - uv[0]), abs=1e-6)
     # World y runs along image -x (the overhead camera): a push toward -y runs toward image +x.
     assert np.cos(theta) > 0.5
+
+
+def test_a_start_on_a_neighbour_moves_behind_it_and_shoves_it(cfg, scorer):
+    """A low box lies right behind a pen on the suction side, where every push toward the gripper
+    would bring the tool down: without a setback there is no push; with it the tool comes down behind
+    the box and shoves it along (a plough's score), the box staying on the table."""
+    from executive.config import load_config
+
+    pen_xy = np.array([0.36, 0.42])
+    obs = overhead([pen(radius=0.005, length=0.12, xy=pen_xy, yaw=0.0), box((0.12, 0.03, 0.02), xy=(0.36, 0.455))])
+    lab_of = lambda props, k: int(np.bincount(props.segmentation.labels[(obs.point_seg == k) & (props.segmentation.labels >= 0)]).argmax())
+    none = AnalyticScorer(load_config(overrides={"proposals": {"push": {"max_setback": 0.0}}})).score(obs, reachable=band_reach)
+    assert not [p for p in none.pushes if p.object == lab_of(none, 2)]
+    props = scorer.score(obs, reachable=band_reach)
+    pen_id = lab_of(props, 2)
+    pushes = [p for p in props.pushes if p.object == pen_id]
+    assert pushes
+    box_pts = obs.points[obs.point_seg == 3][:, :2]
+    pcfg = cfg.proposals.push
+    for p in pushes:
+        assert p.arm == "left" and p.target_arm == "right"
+        u, start, end = p.direction, p.T_start[:2, 3], p.T_end[:2, 3]
+        assert np.all((box_pts - start) @ u > 0.0)  # the whole box lies ahead of the tool's start
+        travel = np.linalg.norm(end - start)
+        assert pcfg.protect_distance + p.stroke < travel <= pcfg.protect_distance + p.stroke + pcfg.max_setback + 1e-9
+        assert p.score <= pcfg.plough_factor + 1e-9
