@@ -32,6 +32,9 @@ from executive.events import EventLog
 from executive.metrics import summarize, write_summary
 from executive.tracking import ObjectTracker
 
+#: Name prefix of the one thread compute jobs (and the sensor's GL context) run on.
+_JOB_THREAD = "pgs-job"
+
 #: Compute stages whose wall time the mission books (``pgs bench --profile``).
 STAGES = ("sensing", "proposals", "selection", "planning", "other")
 #: failed cycles in a row, without simulated time passing, after which a mission is stuck
@@ -144,7 +147,7 @@ class Mission:
         self.attempts = 0
         self.successes = 0
         self.pushes = 0
-        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="pgs-job")
+        self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix=_JOB_THREAD)
         # The sensor renders in the job thread (an OpenGL context is current in one thread only).
         self.sensor = self._executor.submit(DepthSensor, self.world, cfg).result()
         self._pending: Future | None = None
@@ -294,7 +297,7 @@ class Mission:
         from perception.cloud import table_volume_mask
 
         # The sensor's GL context lives on the job thread: render there (this runs in a job, or waits for one).
-        on_job_thread = threading.current_thread().name.startswith("pgs-job")
+        on_job_thread = threading.current_thread().name.startswith(_JOB_THREAD)
         depth, geom_ids = self.sensor.render_geoms() if on_job_thread else self._executor.submit(self.sensor.render_geoms).result()
         arm_px = np.isin(geom_ids, mj_geoms[arm])
         if not arm_px.any():

@@ -145,10 +145,6 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
     keep = ~np.isin(labels, removed)
     new_index = np.cumsum(keep) - 1  # old point index -> new one (for kept points)
     n_old = len(labels)
-
-    def per_point(a):
-        return None if a is None or len(a) != n_old else np.asarray(a)[keep]
-
     gone = set(removed.tolist())
     instances = tuple(Instance(inst.id, inst.centroid, new_index[np.asarray(inst.points, dtype=int)])
                       for inst in segmentation.instances if inst.id not in gone)
@@ -163,8 +159,9 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
     cap = None if capture is None else dataclasses.replace(capture, cloud=capture.cloud[keep], cloud_pixel=capture.cloud_pixel[keep])
     obs = None
     if observation is not None:
-        obs = dataclasses.replace(observation, points=np.asarray(observation.points)[keep], normals=per_point(observation.normals),
-                                  point_seg=per_point(observation.point_seg), cloud_pixel=per_point(observation.cloud_pixel))
+        obs = dataclasses.replace(observation, points=np.asarray(observation.points)[keep], normals=_per_point_or(observation.normals, keep, n_old),
+                                  point_seg=_per_point_or(observation.point_seg, keep, n_old),
+                                  cloud_pixel=_per_point_or(observation.cloud_pixel, keep, n_old))
     props = None
     if proposals is not None:
         g, s = proposals.grasps, proposals.suctions
@@ -178,7 +175,9 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
     return cap, obs, seg, props
 
 
-def _per_point_or(a: np.ndarray, keep: np.ndarray, n_old: int) -> np.ndarray:
-    """``a[keep]`` when ``a`` holds one row per old point, else ``a`` unchanged (e.g. empty)."""
+def _per_point_or(a: np.ndarray | None, keep: np.ndarray, n_old: int) -> np.ndarray | None:
+    """``a[keep]`` when ``a`` holds one row per old point, else ``a`` unchanged (None, or e.g. empty)."""
+    if a is None:
+        return None
     a = np.asarray(a)
     return a[keep] if len(a) == n_old else a
