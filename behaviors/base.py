@@ -14,6 +14,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import numpy as np
 import py_trees
 from py_trees.common import Status
 
@@ -141,13 +142,32 @@ class Script:
     data: dict = field(default_factory=dict)
 
 
-class ScriptRunner:
-    """Advances a :class:`Script` on a backend, one non-blocking call at a time."""
+def step_arms(step) -> list[str]:
+    """The arms a script step moves or commands (none for waits and checks)."""
+    if isinstance(step, Move):
+        return [t.arm for t in step.trajectories]
+    if isinstance(step, Together):
+        return [a for sub in step.steps for a in step_arms(sub)]
+    if isinstance(step, (Planned, ToolCommand)):
+        return [step.arm]
+    return []
 
-    def __init__(self, mission, script: Script):
+
+class ScriptRunner:
+    """Advances a :class:`Script` on a backend, one non-blocking call at a time.
+
+    A step for an arm whose carry goes on in the background (``Mission.background``) waits until that
+    is over; a motion of another arm starts alongside it only when the two never meet on the way
+    (``Mission.clear_of_background``), else it waits too. ``background``: this runner is such a carry
+    (it waits for nothing but its own steps)."""
+
+    def __init__(self, mission, script: Script, background: bool = False):
         self.mission, self.script = mission, script
+        self.background = background
         self.index = 0
         self._started = False
+        self.step_t0 = 0.0  # [s] sim time the current step started
+        self._cleared: set[int] = set()  # steps cleared to start alongside the background carries, by id(step)
         self._t_end: dict[int, float] = {}  # [s] a ToolCommand's timeout / a Wait's end, by id(step)
         self._finished: set[int] = set()  # steps of a Together that are done, by id(step)
         self._job = None  # a Planned step's planning job
@@ -158,6 +178,7 @@ class ScriptRunner:
     def _start(self, step) -> None:
         b = self.mission.backend
         if isinstance(step, Move):
+            self.step_t0 = b.time_s
             for traj in step.trajectories:
                 b.start(traj)
         elif isinstance(step, ToolCommand):
@@ -176,6 +197,42 @@ class ScriptRunner:
             self._checked = step.test()
         elif isinstance(step, LetGo):
             self.mission.hold_arm(step.arm, step.seconds)
+
+    def _behind_background(self, step) -> bool:
+        """Whether ``step`` waits for a carry going on in the background: one of its own arm, or one of
+        another arm that its motion could meet; the runner is asked to let that carry go on."""
+        m = self.mission
+        if self.background or not m.background:
+            return False
+        arms = step_arms(step)
+        for arm in arms:
+            if arm in m.background:
+                m.await_background(arm)
+                return True
+        if id(step) in self._cleared:
+            return False
+        moves = [step] if isinstance(step, Move) else [s for s in getattr(step, "steps", []) if isinstance(s, Move)]
+        for traj in (t for mv in moves for t in mv.trajectories):
+            for other in list(m.background):
+                if not m.clear_of_background(traj, other):
+                    m.await_background(other)
+                    return True
+        self._cleared.add(id(step))
+        return False
+
+    def _start_gap(self, step) -> str:
+        """Why a motion of ``step`` cannot start where its arm is: a carry in the background that failed
+        ended elsewhere than the motion was planned from (``Mission.off_plan``); empty when it can."""
+        m = self.mission
+        if not m.off_plan:
+            return ""
+        moves = [step] if isinstance(step, Move) else [s for s in getattr(step, "steps", []) if isinstance(s, Move)]
+        b, tol = m.backend, m.cfg.control.tracking.start_tolerance_rad
+        for traj in (t for mv in moves for t in mv.trajectories if t.arm in m.off_plan):
+            gap = float(np.max(np.abs(np.asarray(traj.q[0], float) - b.q(traj.arm))))
+            if gap > tol:
+                return f"the {traj.arm} arm is {gap:.3f} rad from where this motion was planned to start"
+        return ""
 
     def _held(self, step) -> bool:
         """Whether ``step`` would start a motion of an arm that must stay still for now (:class:`LetGo`);
@@ -257,8 +314,13 @@ class ScriptRunner:
         while self.index < len(steps):
             step = steps[self.index]
             if not self._started:
-                if self._held(step):
+                # (A step held for its own arm's let-go is tested against the carries when it can start.)
+                if self._held(step) or self._behind_background(step):
                     return Status.RUNNING
+                gap = self._start_gap(step)
+                if gap:
+                    self.reason = f"{step.label}: {gap}"
+                    return Status.FAILURE
                 self._start(step)
                 self._started = True
             done, why = self._done(step)
@@ -270,6 +332,54 @@ class ScriptRunner:
             self.index += 1
             self._started = False
         return Status.SUCCESS
+
+
+@dataclass
+class Background:
+    """What is left of one arm's script (a carry to its bin that has left the camera's view for good),
+    going on while the tree moves on: the mission advances ``runner`` after every tick and calls
+    ``on_done(succeeded, reason)`` when it ends. ``attached``: the object the arm carries (for the
+    test against the other arm's motions); ``attempt_open()``: whether the attempt it finishes is still
+    to be logged (it counts against the budget meanwhile)."""
+
+    arm: str
+    runner: ScriptRunner
+    on_done: Callable[[bool, str], None]
+    attached: object = None
+    attempt_open: Callable[[], bool] = lambda: False
+
+    def _moves_left(self) -> list[Trajectory]:
+        r = self.runner
+        steps = r.script.steps[r.index:]
+        return [t for s in steps if isinstance(s, Move) for t in s.trajectories if t.arm == self.arm]
+
+    def q_at(self, t_s: float) -> np.ndarray:
+        """[rad] the arm's 7 joints at sim time ``t_s`` as its remaining moves plan them (one after the
+        other from the current one's start; at the last one's end after that)."""
+        r, moves = self.runner, self._moves_left()
+        if not moves:
+            return self.runner.mission.backend.q(self.arm)
+        started = r._started and isinstance(r.script.steps[r.index], Move)
+        t = t_s - (r.step_t0 if started else self.runner.mission.backend.time_s)
+        for traj in moves:
+            if t <= traj.duration:
+                return traj.sample(traj.t[0] + max(t, 0.0))[0]
+            t -= traj.duration
+        return np.asarray(moves[-1].q[-1], float).copy()
+
+    def remaining_s(self, t_s: float) -> float:
+        """[s] of its planned motion left after sim time ``t_s``."""
+        r, moves = self.runner, self._moves_left()
+        if not moves:
+            return 0.0
+        started = r._started and isinstance(r.script.steps[r.index], Move)
+        elapsed = t_s - (r.step_t0 if started else t_s)
+        return max(0.0, sum(t.duration for t in moves) - elapsed)
+
+    def final_q(self) -> np.ndarray:
+        """[rad] the arm's 7 joints where its remaining moves end."""
+        moves = self._moves_left()
+        return np.asarray(moves[-1].q[-1], float).copy() if moves else self.runner.mission.backend.q(self.arm)
 
 
 class ScriptLeaf(JobLeaf):

@@ -63,7 +63,9 @@ class Retract(ScriptLeaf):
             return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=cloud if seen else None, seed=m.seed), "retract")
 
         for arm in ("left", "right"):
-            if m.at_home(arm) or not m.arm_in_view(arm):  # an arm outside the camera's view may stay
+            # An arm outside the camera's view may stay; one whose carry goes on in the background is
+            # out of it for good.
+            if arm in m.background or m.at_home(arm) or not m.arm_in_view(arm):
                 continue
             q_arm_start = q
             steps = []
@@ -233,8 +235,11 @@ class Perceive(MissionLeaf):
         self._frames += 1
         still = False
         if self._last_depth is not None:
-            moved = np.count_nonzero(np.abs(depth - self._last_depth) > cfg.settle_depth_change)
-            still = moved <= cfg.settle_max_pixels
+            changed = np.abs(depth - self._last_depth) > cfg.settle_depth_change
+            if m.background:
+                # An arm carrying to its bin moves in the image, outside the view of the table volume.
+                changed &= self._volume_pixels(depth)
+            still = np.count_nonzero(changed) <= cfg.settle_max_pixels
         if still or self._frames >= cfg.settle_max_frames:
             self._capturing = True
             self._future = m.submit((lambda: self._carry_or_capture(depth)) if still else (lambda: self._capture(None)), "sensing")
@@ -244,8 +249,20 @@ class Perceive(MissionLeaf):
         self._resume_at = m.wait_sim(cfg.settle_interval_s)
         return Status.RUNNING
 
+    def _volume_pixels(self, depth: np.ndarray) -> np.ndarray:
+        """(H, W) bool: the pixels that see the table volume in ``depth`` or in the frame before."""
+        from perception.cloud import table_volume_mask
+
+        m = self.mission
+        table, sensor = m.cfg.world.table, m.cfg.sensor
+        mask = m.sensor.table_top_pixels().copy()
+        for d in (depth, self._last_depth):
+            mask |= table_volume_mask(m.sensor.world_points(d), table, sensor.crop_z, sensor.crop_margin)
+        return mask
+
     def finish(self, perception: Perception) -> Status:
         m = self.mission
+        m.off_plan.clear()  # what is planned from now on starts where the arms are (or their carries end)
         m.perception = perception
         m.proposals = perception.proposals  # a step that took up or carried over a capture has them
         m.action = m.push_action = None
@@ -280,13 +297,14 @@ class MissionOver(MissionLeaf):
         m = self.mission
         tracked = m.perception.tracked if m.perception is not None else {}
         active = [o for o in tracked.values() if not o.given_up]
-        if not active and tracked and m.attempts < m.budget:
+        if not active and tracked and m.attempts + m.attempts_open() < m.budget:
             revived = m.tracker.revive(m.cfg.mission.max_revivals)
             if revived:
                 m.log.emit("give_up", revived=len(revived), reason="taken up again: the scene changed since they were given up")
                 active = revived
-        if m.attempts >= m.budget:
-            m.finish(f"attempt budget spent ({m.attempts}/{m.budget})")
+        attempts = m.attempts + m.attempts_open()  # a carry in the background has begun its attempt
+        if attempts >= m.budget:
+            m.finish(f"attempt budget spent ({attempts}/{m.budget})")
         elif not tracked:
             m.finish("table clear")
         elif not active:

@@ -14,7 +14,7 @@ import time
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
+from behaviors.base import Background, Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
 from behaviors.select import preopen_width, tool_over_bin
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
@@ -41,6 +41,9 @@ CARRY_WALL_CLEARANCE = 0.01
 BACK_OUT_DISTANCE = 0.06
 BACK_OUT_STEP = 0.01
 BACK_OUT_SPEED = 0.3
+#: [s] a carry's path is tested for the camera's view this often (back from its end) to find where it
+#: can go on in the background
+HANDOFF_STEP_S = 0.15
 
 
 def log_attempt(mission, action, success: bool, **fields) -> None:
@@ -75,7 +78,9 @@ class Approach(ScriptLeaf):
         travel_s = abs(width - now) / speed if speed > 0 else np.inf
         # The approach was checked with the fingers at ``width``: on the way they may be narrower than that
         # (opening), never wider (closing in first, where the arm is).
-        if width >= now and travel_s + FINGER_SLACK_S <= self._time_to_near(m.q_full()):
+        # (With the arm's last carry still going on in the background the fingers are yet to let go:
+        # they open where the arm is, once that is over.)
+        if a.arm not in m.background and width >= now and travel_s + FINGER_SLACK_S <= self._time_to_near(m.q_full()):
             return Script([Together([open_, move], label="open on the way")])
         return Script([open_, move])
 
@@ -175,6 +180,76 @@ class Verify(MissionLeaf):
         return self.fail("verify", f"{outcome.failure}: {outcome.reason}")
 
 
+class CarryWatch:
+    """The tool sensors during one carry to the bin (of ``action``), also once it goes on in the
+    background: the attempt's outcome is logged from here."""
+
+    def __init__(self, mission, action):
+        self.mission, self.action = mission, action
+        self.held_over_bin = False  # the last look during the carry saw the object held above the bin
+        self.background = False
+
+    def _over_bin(self) -> bool:
+        return tool_over_bin(self.mission, self.action.arm)
+
+    def watch(self) -> str:
+        """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
+        attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
+        m, a = self.mission, self.action
+        if a.logged:
+            return ""
+        outcome = read_pick(m.backend.tool(a.arm))
+        if outcome.held:
+            self.held_over_bin = self._over_bin()
+            return ""
+        if self._over_bin():
+            self._delivered(f"released over the bin early ({outcome.reason})")
+            return ""
+        return self._dropped(outcome)
+
+    def still_holding(self) -> str:
+        """The tool sensors over the bin, before the release: the attempt's outcome."""
+        m, a = self.mission, self.action
+        if a.logged:
+            return ""
+        outcome = read_pick(m.backend.tool(a.arm))
+        # Lost since the last look, which saw it held over the bin: it fell into the bin.
+        if outcome.held or self.held_over_bin:
+            self._delivered(outcome.reason)
+            return ""
+        return self._dropped(outcome)
+
+    def _delivered(self, sensor: str) -> None:
+        m, a = self.mission, self.action
+        log_attempt(m, a, True, sensor=sensor, engaged=a.engaged, lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4),
+                    **({"background": True} if self.background else {}))
+
+    def _dropped(self, outcome) -> str:
+        """Fail the attempt as a drop in transit; the reason stops the carry."""
+        a = self.action
+        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
+        return a.failure[1]
+
+
+def close_failed_attempt(m, a) -> None:
+    """Log a failed attempt of ``a`` (when it began) and count it against its object: a suction that
+    built no vacuum with the cup in place; the object given up after too many failures."""
+    if not a.attempted:
+        return
+    stage, _ = a.failure or ("execute", "unknown")
+    log_attempt(m, a, False, failed_stage=stage)
+    if a.tracked is None:
+        return
+    a.tracked.failed_attempts += 1
+    a.tracked.failed_kinds[a.kind] = a.tracked.failed_kinds.get(a.kind, 0) + 1
+    if a.kind == "suction" and a.engaged and a.engaged_vacuum <= NO_VACUUM and a.engaged_error_m <= ENGAGED_POSE_TOLERANCE:
+        a.tracked.unsealed += 1
+    if a.tracked.failed_attempts >= m.cfg.mission.max_failed_attempts_per_object:
+        m.tracker.give_up(a.tracked, "failures")
+        m.log.emit("give_up", instance=int(a.instance), centroid=a.tracked.xy.tolist(), pushes=a.tracked.pushes,
+                   reason=f"{a.tracked.failed_attempts} failed attempts")
+
+
 class Place(ScriptLeaf):
     """Carry the object to the arm's drop-off bin and release it there."""
 
@@ -189,12 +264,14 @@ class Place(ScriptLeaf):
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
         speed = getattr(m.cfg.mission.carry_speed, a.kind)
         release = self._finger_release(a.arm) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
+        watch = CarryWatch(m, a)
 
         def script(moves) -> Script:
-            return Script([Move([t], label="to bin", watch=self._watch_carry) for t in moves]
-                          + [Check(self._still_holding, label="over the bin"),
+            return Script([Move([t], label="to bin", watch=watch.watch) for t in moves]
+                          + [Check(watch.still_holding, label="over the bin"),
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
-                             LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")])
+                             LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")],
+                          data={"handoff": self._handoff(moves) if m.cfg.mission.place_overlap else None, "watch": watch})
 
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         exclude = self._stale_points(cloud, T_now)
@@ -291,49 +368,62 @@ class Place(ScriptLeaf):
         inside = a.attached.contains(cloud, T_world_tcp, col.octree_resolution + col.padding)
         return a.exclude | inside
 
-    def initialise(self) -> None:
-        super().initialise()
-        self._held_over_bin = False  # the last look during the carry saw the object held above the bin
-
-    def _over_bin(self) -> bool:
-        return tool_over_bin(self.mission, self.mission.action.arm)
-
-    def _watch_carry(self) -> str:
-        """Polled while carrying: the tool sensors. Lost over the bin, the object fell into it (the
-        attempt succeeded); lost before, it fell on the way: stop and fail the attempt."""
+    def _handoff(self, moves) -> tuple[int, float] | None:
+        """Where the carry can go on in the background: (index of the move, [s] into it) from which on
+        the arm and the object it holds stay out of the camera's view of the table volume to the end of
+        the last move (checked every ``HANDOFF_STEP_S`` back from there); None when the end itself is in
+        view, or when the test is too costly (each test that needs a render counts)."""
         m, a = self.mission, self.mission.action
-        if a.logged:
-            return ""
-        outcome = read_pick(m.backend.tool(a.arm))
-        if outcome.held:
-            self._held_over_bin = self._over_bin()
-            return ""
-        if self._over_bin():
-            self._delivered(f"released over the bin early ({outcome.reason})")
-            return ""
-        return self._dropped(outcome)
+        samples = [(k, float(t)) for k, traj in enumerate(moves)
+                   for t in np.append(np.arange(0.0, traj.duration, HANDOFF_STEP_S), traj.duration)]
+        out = None
+        for k, t in reversed(samples):
+            traj = moves[k]
+            if m.arm_in_view(a.arm, q_arm=traj.sample(traj.t[0] + t)[0], attached=a.attached):
+                break
+            out = (k, t)
+        return out
 
-    def _still_holding(self) -> str:
-        """The tool sensors over the bin, before the release: the attempt's outcome."""
+    def update(self) -> Status:
+        status = super().update()
+        r = self._runner
+        if status is not Status.RUNNING or r is None or r.script.data.get("handoff") is None:
+            return status
+        k, t = r.script.data["handoff"]
         m, a = self.mission, self.mission.action
-        if a.logged:
-            return ""
-        outcome = read_pick(m.backend.tool(a.arm))
-        # Lost since the last look, which saw it held over the bin: it fell into the bin.
-        if outcome.held or self._held_over_bin:
-            self._delivered(outcome.reason)
-            return ""
-        return self._dropped(outcome)
+        elapsed = m.backend.time_s - r.step_t0 if r._started else 0.0
+        if not (r.index > k or (r.index == k and r._started and elapsed >= t - 1e-9)):
+            return status
+        # Out of the camera's view for good: the rest of the carry goes on while the tree moves on.
+        r.background = True
+        watch = r.script.data["watch"]
 
-    def _delivered(self, sensor: str) -> None:
-        m, a = self.mission, self.mission.action
-        log_attempt(m, a, True, sensor=sensor, engaged=a.engaged, lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4))
+        t_handoff = m.backend.time_s
 
-    def _dropped(self, outcome) -> str:
-        """Fail the attempt as a drop in transit; the reason stops the carry."""
-        a = self.mission.action
-        a.failure = ("carry", f"{outcome.failure}: dropped on the way to the bin ({outcome.reason})")
-        return a.failure[1]
+        def on_done(ok: bool, reason: str) -> None:
+            self._background_done(a, ok, reason, m.backend.time_s - t_handoff)
+
+        watch.background = True
+        m.run_in_background(Background(a.arm, r, on_done, attached=a.attached, attempt_open=lambda: not a.logged))
+        self.feedback_message = "the rest of the carry goes on in the background"
+        return Status.SUCCESS
+
+    def _background_done(self, a, ok: bool, reason: str, background_s: float) -> None:
+        """A carry handed to the background has ended, ``background_s`` [s] after: log the place, or fail
+        the attempt as Place and RecoverAttempt would (the tool lets go; the arm stays where it stopped,
+        out of the camera's view, and the next Retract moves it when it is not)."""
+        m = self.mission
+        if ok:
+            m.log.emit("place", arm=a.arm, object_removed=len(m.removed_objects()), background_s=round(background_s, 3))
+            return
+        if a.failure is None or a.failure[0] != "carry":
+            a.failure = ("place", reason)
+        m.log.emit("failure", stage=a.failure[0], reason=a.failure[1], leaf=self.name, background_s=round(background_s, 3))
+        if a.kind == "grasp":
+            m.backend.open_gripper(a.arm)
+        else:
+            m.backend.suction_off(a.arm)
+        close_failed_attempt(m, a)
 
     def done(self, script) -> Status:
         m, a = self.mission, self.mission.action
@@ -410,19 +500,7 @@ class RecoverAttempt(ScriptLeaf):
         return Script([ToolCommand(a.arm, release, label="release", timeout_s=2.0), Planned(a.arm, back_off, label="back off")])
 
     def _close(self) -> Status:
-        m, a = self.mission, self.mission.action
-        if a.attempted:
-            stage, reason = a.failure or ("execute", "unknown")
-            log_attempt(m, a, False, failed_stage=stage)
-            if a.tracked is not None:
-                a.tracked.failed_attempts += 1
-                a.tracked.failed_kinds[a.kind] = a.tracked.failed_kinds.get(a.kind, 0) + 1
-                if a.kind == "suction" and a.engaged and a.engaged_vacuum <= NO_VACUUM and a.engaged_error_m <= ENGAGED_POSE_TOLERANCE:
-                    a.tracked.unsealed += 1
-                if a.tracked.failed_attempts >= m.cfg.mission.max_failed_attempts_per_object:
-                    m.tracker.give_up(a.tracked, "failures")
-                    m.log.emit("give_up", instance=int(a.instance), centroid=a.tracked.xy.tolist(), pushes=a.tracked.pushes,
-                               reason=f"{a.tracked.failed_attempts} failed attempts")
+        close_failed_attempt(self.mission, self.mission.action)
         return Status.SUCCESS
 
     def done(self, script) -> Status:

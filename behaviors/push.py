@@ -17,6 +17,8 @@ class ExecutePush(ScriptLeaf):
     def compute(self) -> Script:
         m, p = self.mission, self.mission.push_action
         self._before = m.backend.object_poses()
+        # What an arm carries to its bin in the background moves too, and is not what was pushed.
+        self._carried = {m.backend.held_object(a) for a in m.background} - {None}
         steps = []
         if m.tools[p.arm].kind == "gripper":
             steps.append(ToolCommand(p.arm, lambda: m.backend.close_gripper(p.arm, 0.0), label="close", timeout_s=2.0))
@@ -32,7 +34,7 @@ class ExecutePush(ScriptLeaf):
         m.pushes += 1
         m.note(pushes=m.pushes)
         after = m.backend.object_poses()
-        moved = {n: float(np.linalg.norm(after[n][:2, 3] - self._before[n][:2, 3])) for n in after}
+        moved = {n: float(np.linalg.norm(after[n][:2, 3] - self._before[n][:2, 3])) for n in after if n not in self._carried}
         obj = max(moved, key=moved.get) if moved else None
         x1, y1, x2, y2 = prop.world
         m.log.emit("push", arm=p.arm, object=obj, start=[x1, y1], end=[x2, y2], moved_m=round(moved.get(obj, 0.0), 4),

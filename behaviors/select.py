@@ -85,19 +85,22 @@ def tool_over_bin(mission, arm: str) -> bool:
     return bool(np.all(np.abs(xy - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)))
 
 
-def bin_lid(mission, arm: str) -> np.ndarray:
+def bin_lid(mission, arm: str, q: np.ndarray | None = None) -> np.ndarray:
     """Points (n, 3) world [m] of a lid over ``arm``'s bin just under the arm's lowest point, when its
     tool is above the bin (none otherwise). The camera does not see into the bins, and what the arm
     dropped there piles up to just under the tool: a path out of the bin may not go down until it has
-    left the bin's footprint."""
-    if not tool_over_bin(mission, arm):
-        return np.zeros((0, 3))
+    left the bin's footprint. ``q``: the full configuration the arm's next motion starts from (default:
+    now)."""
+    q = mission.q_full() if q is None else q
     d = mission.cfg.world.dropoff
+    xy = mission.robot.fk(q, mission.robot.tcp_frame(arm))[:2, 3]
+    if not np.all(np.abs(xy - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)):
+        return np.zeros((0, 3))
     centre = np.asarray(getattr(d, arm), float)
     half = 0.5 * np.asarray(d.bin_size[:2], float)
     # The scene octree's leaf holding a lid point may reach one leaf above it.
     col = mission.cfg.planning.collision
-    z = lowest_point_z(mission, arm) - col.padding - col.octree_resolution - BIN_LID_GAP
+    z = mission.shape_set.lowest_z(q, arm) - col.padding - col.octree_resolution - BIN_LID_GAP
     if z <= d.bin_size[2]:
         return np.zeros((0, 3))
     xs = centre[0] + np.arange(-half[0], half[0] + 1e-9, BIN_LID_SPACING)
@@ -194,7 +197,7 @@ class SelectPrehensile(JobLeaf):
             return None, [], self._wanted_without_candidates()
         candidates.sort(key=lambda c: -c[0])
         wanted = next(props_instance(props, c) for c in candidates)
-        q = m.q_full()
+        q = m.q_plan()
         cloud = perc.capture.cloud
         cfg = m.cfg.mission
         # The reachability map first (it errs toward reachable); exact IK decides. A few the map calls
@@ -202,7 +205,7 @@ class SelectPrehensile(JobLeaf):
         reachable = [c for c in candidates if c[1]][: cfg.max_candidates]
         reachable += [c for c in candidates if not c[1]][: cfg.max_unmapped_candidates]
         tried = []
-        clouds = {arm: np.vstack([cloud, bin_lid(m, arm)]) if cfg.bin_lid else cloud for arm in m.tools}
+        clouds = {arm: np.vstack([cloud, bin_lid(m, arm, q)]) if cfg.bin_lid else cloud for arm in m.tools}
         for _, _, kind, arm, i in reachable:
             p = props.grasps if kind == "grasp" else props.suctions
             score = float(p.score[i])
@@ -283,7 +286,7 @@ class SelectPush(JobLeaf):
                 pushes = m.scorer.pushes_for(perc.observation, props, self._reach_knowing_failures(), instances=[m.wanted])
         cloud = perc.capture.cloud
         cfg = m.cfg.mission
-        q = m.q_full()
+        q = m.q_plan()
         tried = []
         for prop in pushes[: cfg.max_push_candidates]:
             arm = prop.arm

@@ -275,6 +275,10 @@ mission:
   retreat_height: 0.08             # [m]
   track_radius: 0.04               # [m]
   release_opening: 0.015          # [m] the gripper's release opens this much wider than the object (not all the way: the next approach opens the fingers on the way)
+  # Once a carry to the bin has left the camera's view of the table for good (what is left of it, the
+  # release over the bin included), it goes on in the background: the next cycle perceives, selects and
+  # moves the other arm meanwhile (a motion that would meet the carrying arm waits for it to finish).
+  place_overlap: true
   release_wait_s: 0.3              # [s] after a release over the bin that arm stays still this long (the object falls clear); the next cycle perceives meanwhile
   engage_timeout_s: 2.5            # [s]
   pictures: true

@@ -45,7 +45,13 @@ MAX_UNSEEN_FAILURES = 100
 RUN_SLICE_S = 0.25
 #: Blackboard keys the mission shows (``pgs tick`` prints the ones that change).
 SHOWN_KEYS = ("/mission/cycle", "/mission/objects_left", "/mission/attempts", "/mission/successes", "/mission/pushes",
-              "/mission/action", "/mission/target", "/mission/last_failure", "/mission/done", "/mission/end_reason")
+              "/mission/action", "/mission/target", "/mission/last_failure", "/mission/background", "/mission/done",
+              "/mission/end_reason")
+#: [s] time step of the test of a motion against a carry going on in the background
+OVERLAP_CHECK_STEP_S = 0.04
+#: a configuration the arm will reach is tested for the camera's view on a render this many times
+#: coarser on each side than the sensor's
+VIEW_TEST_COARSENING = 4
 
 
 @dataclass(frozen=True)
@@ -161,12 +167,21 @@ class Mission:
         self.blocked_motion: dict[str, tuple] = {}
         self._recorder = None
         self._view = None
+        # Carries to the bins going on in the background (behaviors.base.Background), by arm; the arms
+        # whose background carry failed (their next motion may not start where it was planned from,
+        # until the next perception); those the tree waits for this tick.
+        self.background: dict = {}
+        self.off_plan: set[str] = set()
+        self._awaited: set[str] = set()
+        self._arm_world = None  # the robot alone, for tests of one arm's motion against the other's
+        self._scratch = None  # a MuJoCo state to render the robot in configurations it will reach
+        self._coarse_seen = None  # (key, (h, w) bool): coarse pixels that see the table volume, per capture
         self._drop_q: dict[str, np.ndarray | None] = {}
         self.blackboard = py_trees.blackboard.Client(name="Mission")
         for key in SHOWN_KEYS:
             self.blackboard.register_key(key, access=py_trees.common.Access.WRITE)
         self._bb_set(cycle=0, objects_left=len(scene.objects), attempts=0, successes=0, pushes=0, action="", target="",
-                     last_failure="", done=False, end_reason="")
+                     last_failure="", background="", done=False, end_reason="")
         self.tree = create_mission_tree(MissionLeafFactory(self), push=self.method.push)
         self.behaviour_tree = py_trees.trees.BehaviourTree(self.tree)
         self.snapshot = py_trees.visitors.SnapshotVisitor()
@@ -204,6 +219,70 @@ class Mission:
         """Ask the runner to let ``duration_s`` [s] of simulated time pass; returns the time it ends [s]."""
         self._wait_until = max(self._wait_until, self.backend.time_s + duration_s)
         return self._wait_until
+
+    # ------------------------------------------------------------------ carries in the background
+    def run_in_background(self, background) -> None:
+        """Let ``background`` (a :class:`behaviors.base.Background`) go on while the tree moves on."""
+        if background.arm in self.background:
+            raise RuntimeError(f"the {background.arm} arm already has a carry in the background")  # a bug in a leaf
+        self.background[background.arm] = background
+        self._bb_set(background=", ".join(sorted(self.background)))
+
+    def await_background(self, arm: str) -> None:
+        """The tree waits for ``arm``'s carry in the background this tick: the runner lets it go on."""
+        self._awaited.add(arm)
+
+    def attempts_open(self) -> int:
+        """Attempts begun whose carry goes on in the background, not logged yet."""
+        return sum(1 for bg in self.background.values() if bg.attempt_open())
+
+    def _advance_background(self) -> None:
+        for arm, bg in list(self.background.items()):
+            status = bg.runner.advance()
+            if status is py_trees.common.Status.RUNNING:
+                continue
+            del self.background[arm]
+            ok = status is py_trees.common.Status.SUCCESS
+            if not ok:
+                self.off_plan.add(arm)
+            self._bb_set(background=", ".join(sorted(self.background)))
+            bg.on_done(ok, bg.runner.reason)
+
+    def q_plan(self) -> np.ndarray:
+        """The full configuration to plan the next motion from: now, with each arm whose carry goes on in
+        the background where that carry ends (its next motion starts there, once it is over)."""
+        q = self.q_full()
+        if self.background:
+            ends = {}
+            for arm, bg in self.background.items():
+                lim = self.robot.limits(arm)
+                ends[arm] = np.clip(bg.final_q(), lim.lower, lim.upper)  # a trajectory may end a hair past them
+            q = self.robot.compose(ends, base=q)
+        return q
+
+    def clear_of_background(self, trajectory, other: str) -> bool:
+        """Whether ``trajectory`` (of another arm), started now, keeps clear of ``other``'s carry in the
+        background (its arm and held object, where its remaining moves have it at each moment); the
+        test's wall time is booked as planning."""
+        t0 = time.perf_counter()
+        bg = self.background[other]
+        if self._arm_world is None:
+            from planning.collision_world import CollisionWorld
+
+            self._arm_world = CollisionWorld(self.robot, self.cfg)
+        checker = self._arm_world.checker(other, attached=bg.attached)
+        now, q = self.backend.time_s, self.q_full()
+        horizon = min(float(trajectory.duration), bg.remaining_s(now))
+        ok = True
+        for t in np.append(np.arange(0.0, horizon, OVERLAP_CHECK_STEP_S), horizon):
+            qt = self.robot.compose({trajectory.arm: trajectory.sample(trajectory.t[0] + t)[0], other: bg.q_at(now + t)}, base=q)
+            if checker.touches_other_arm(qt):
+                ok = False
+                break
+        dt = time.perf_counter() - t0
+        self.compute_s += dt
+        self.stage_s["planning"] += dt
+        return ok
 
     def hold_arm(self, arm: str, duration_s: float) -> None:
         """Keep ``arm`` still for ``duration_s`` [s] of simulated time from now (scripts wait before
@@ -256,13 +335,17 @@ class Mission:
         self.log.emit("plan", ok=ok, ms=round(ms, 2), reason=reason, stage=stage, arm=arm,
                       purpose=purpose, duration_s=round(float(trajectory.duration), 3) if trajectory is not None else None)
 
-    def arm_in_view(self, arm: str) -> bool:
+    def arm_in_view(self, arm: str, q_arm: np.ndarray | None = None, attached=None) -> bool:
         """Whether ``arm`` (links and tool) shows in the scene cloud or hides part of it from the overhead
         camera: a quick test of its bounding spheres against the camera's view of the table volume (the
         sensor's crop box) first; where a sphere reaches into it, the arm's pixels in an ideal render of
         the robot (geom ids) against the pixels that see the table volume: the table top, the latest
         capture's points in the volume, and the rendered points in it (the arm's own). An arm over its
-        drop-off bin whose elbow only passes over the table's back edge, above everything, may stay."""
+        drop-off bin whose elbow only passes over the table's back edge, above everything, may stay.
+
+        ``q_arm`` (7 joints [rad]): the arm in that configuration instead (the rest as now), e.g. one a
+        carry will pass through; ``attached``: with the object it holds (a
+        :class:`planning.collision_world.AttachedObject`; its box's bounding sphere and image footprint)."""
         import pinocchio as pin
 
         if self._view is None:
@@ -286,9 +369,18 @@ class Mission:
                           {a: self._mujoco_arm_geoms(a) for a in ("left", "right")})
         parts, gdata, mj_geoms = self._view
         ids, radii = parts[arm]
+        q = self.q_full() if q_arm is None else self.robot.compose({arm: np.asarray(q_arm, float)}, base=self.q_full())
         model, data = self.robot.model, self.robot.model.createData()
-        pin.updateGeometryPlacements(model, data, self.robot.geom_model, gdata, self.q_full())
+        pin.updateGeometryPlacements(model, data, self.robot.geom_model, gdata, q)
         centres = np.array([gdata.oMg[int(k)].translation for k in ids])
+        box_corners = None
+        if attached is not None:
+            T_obj = self.robot.fk(q, self.robot.tcp_frame(arm)) @ np.asarray(attached.T_tcp_object, float)
+            half = np.asarray(attached.half_extents, float)
+            signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+            box_corners = (signs * half) @ T_obj[:3, :3].T + T_obj[:3, 3]
+            centres = np.vstack([centres, T_obj[:3, 3]])
+            radii = np.append(radii, float(np.linalg.norm(half)))
         table, sensor = self.cfg.world.table, self.cfg.sensor
         (x0, x1), (y0, y1), g = table.x_range, table.y_range, sensor.crop_margin
         lo, hi = (x0 - g, y0 - g, sensor.crop_z[0]), (x1 + g, y1 + g, sensor.crop_z[1])
@@ -298,14 +390,71 @@ class Mission:
 
         # The sensor's GL context lives on the job thread: render there (this runs in a job, or waits for one).
         on_job_thread = threading.current_thread().name.startswith(_JOB_THREAD)
+        if q_arm is not None:
+            state = self._state_with(arm, q_arm)
+            render = lambda: self.sensor.coarse_geoms(state, VIEW_TEST_COARSENING)  # noqa: E731
+            depth, geom_ids, xyz = render() if on_job_thread else self._executor.submit(render).result()
+            return self._coarse_view_hit(np.isin(geom_ids, mj_geoms[arm]), xyz, box_corners)
         depth, geom_ids = self.sensor.render_geoms() if on_job_thread else self._executor.submit(self.sensor.render_geoms).result()
         arm_px = np.isin(geom_ids, mj_geoms[arm])
+        if box_corners is not None:
+            rows, cols = self.sensor.camera.pixel_of(box_corners)
+            h, w = arm_px.shape
+            r0, r1 = np.clip([rows.min(), rows.max() + 1], 0, h)
+            c0, c1 = np.clip([cols.min(), cols.max() + 1], 0, w)
+            arm_px[r0:r1, c0:c1] = True
+        rows, cols = np.nonzero(arm_px)
+        if len(rows) == 0:
+            return False
+        # Only the arm's pixels matter: does one of them see the table top, a point of the latest
+        # capture in the volume, or a rendered point (the arm's own) in it?
+        seen = self.sensor.table_top_pixels()[rows, cols]
+        seen |= table_volume_mask(self.sensor.world_points_at(depth, rows, cols), table, sensor.crop_z, g)
+        if self.perception is not None:
+            seen |= table_volume_mask(self.perception.capture.xyz_world[rows, cols], table, sensor.crop_z, g)
+        return bool(np.any(seen))
+
+    def _coarse_view_hit(self, arm_px: np.ndarray, xyz: np.ndarray, box_corners: np.ndarray | None) -> bool:
+        """The pixel test of :meth:`arm_in_view` on a coarse render (``arm_px`` (h, w): the arm's pixels;
+        ``xyz`` (h, w, 3) [m]: the rendered points; ``box_corners``: a held box's, or None): a coarse
+        pixel sees the volume when one of its full pixels does, and the arm's pixels grow by one."""
+        from perception.cloud import table_volume_mask
+        from scipy.ndimage import binary_dilation
+
+        f = VIEW_TEST_COARSENING
+        h, w = arm_px.shape
+        if box_corners is not None:
+            rows, cols = self.sensor.camera.pixel_of(box_corners)
+            r0, r1 = np.clip([rows.min() // f, rows.max() // f + 1], 0, h)
+            c0, c1 = np.clip([cols.min() // f, cols.max() // f + 1], 0, w)
+            arm_px[r0:r1, c0:c1] = True
         if not arm_px.any():
             return False
-        seen = self.sensor.table_top_pixels() | table_volume_mask(self.sensor.world_points(depth), table, sensor.crop_z, g)
-        if self.perception is not None:
-            seen |= table_volume_mask(self.perception.capture.xyz_world, table, sensor.crop_z, g)
-        return bool(np.any(arm_px & seen))
+        table, sensor = self.cfg.world.table, self.cfg.sensor
+        capture = self.perception.capture if self.perception is not None else None
+        key = (id(capture), f)
+        if self._coarse_seen is None or self._coarse_seen[0] != key:
+            full = self.sensor.table_top_pixels().copy()
+            if capture is not None:
+                full |= table_volume_mask(capture.xyz_world, table, sensor.crop_z, sensor.crop_margin)
+            self._coarse_seen = (key, full[: h * f, : w * f].reshape(h, f, w, f).any(axis=(1, 3)))
+        seen = self._coarse_seen[1] | table_volume_mask(xyz, table, sensor.crop_z, sensor.crop_margin)
+        return bool(np.any(binary_dilation(arm_px) & seen))
+
+    def _state_with(self, arm: str, q_arm: np.ndarray):
+        """A copy of the world's MuJoCo state with ``arm``'s joints at ``q_arm`` [rad] (positions only)."""
+        import mujoco
+
+        m = self.world.model
+        if self._scratch is None:
+            self._scratch = (mujoco.MjData(m), {a: np.array([m.jnt_qposadr[m.joint(n).id] for n in self.robot.joint_names(a)])
+                                                for a in ("left", "right")})
+        d, adr = self._scratch
+        d.qpos[:] = self.world.data.qpos
+        d.qpos[adr[arm]] = np.asarray(q_arm, float)
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_camlight(m, d)
+        return d
 
     def _mujoco_arm_geoms(self, arm: str) -> np.ndarray:
         """Ids of the MuJoCo geoms on ``arm``'s bodies (its first joint's body and every body below it)."""
@@ -365,7 +514,9 @@ class Mission:
 
     # ------------------------------------------------------------------ running
     def tick(self, lockstep: bool = False) -> py_trees.common.Status:
-        """One tick of the tree, then the world catches up (see the module docstring)."""
+        """One tick of the tree, then the world catches up (see the module docstring). Carries going on
+        in the background advance after it."""
+        self._awaited.clear()
         self.behaviour_tree.tick()
         if self._pending is not None:
             self._pending.result()  # a bug in a job raises here
@@ -377,12 +528,34 @@ class Mission:
             if not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9:
                 self.backend.step()
         else:
-            # Free-running: step until the robot is idle (and any wait is over), in slices so the
-            # tree sees a tool command's timeout or a blocked motion as soon as it happens.
+            # Free-running: step until what the tree waits for is over (its arms' motions and tool
+            # commands, a wait, a carry in the background it waits for), in slices so the tree sees a
+            # tool command's timeout or a blocked motion as soon as it happens. A carry in the
+            # background moves meanwhile; when one of its motions ends, its next step starts at once.
             t_end = self.backend.time_s + RUN_SLICE_S
-            while self.backend.time_s < t_end - 1e-9 and (not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9):
+            while self.backend.time_s < t_end - 1e-9 and self._tree_waits():
                 self.backend.step()
+                if self.background and any(not self.backend.motion(a).busy and not self.backend.tool(a).busy for a in self.background):
+                    self._advance_background()
+        self._advance_background()
         return self.tree.status
+
+    def _tree_waits(self) -> bool:
+        """Whether the tree waits for the world: a motion or tool command of an arm that carries nothing
+        in the background, a wait not over, or a background carry it waits for."""
+        b = self.backend
+        if b.time_s < self._wait_until - 1e-9 or any(a in self.background for a in self._awaited):
+            return True
+        return any(b.motion(a).busy or b.tool(a).busy for a in ("left", "right") if a not in self.background)
+
+    def drain_background(self, max_s: float = 30.0) -> None:
+        """Let the carries in the background end (the mission is over): step until they have, at most
+        ``max_s`` [s] of simulated time."""
+        t_end = self.backend.time_s + max_s
+        self._advance_background()
+        while self.background and self.backend.time_s < t_end:
+            self.backend.step()
+            self._advance_background()
 
     def finish(self, reason: str) -> None:
         """Called by the MissionOver leaf."""
@@ -420,7 +593,9 @@ class Mission:
         return self.close()
 
     def close(self) -> dict:
-        """Log ``end``, write ``summary.json``, release the renderer and the video."""
+        """Let the carries in the background end, log ``end``, write ``summary.json``, release the
+        renderer and the video."""
+        self.drain_background()
         removed = self.removed_objects()
         self.log.emit("end", reason=self.end_reason, removed=len(removed), removed_objects=sorted(removed),
                       compute_s=round(self.compute_s, 3), stage_s={k: round(v, 3) for k, v in self.stage_s.items()})

@@ -76,10 +76,13 @@ class PinholeCamera:
         hull's edges (a sphere is outside when it lies beyond one face plane by its radius)."""
         from scipy.spatial import ConvexHull
 
-        lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
-        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
-        hull = ConvexHull(np.vstack([corners, self.T_world_camera[:3, 3]]))
-        n, d = hull.equations[:, :3], hull.equations[:, 3]  # outward unit normals: n . x + d <= 0 inside
+        key = (tuple(float(v) for v in box_lo), tuple(float(v) for v in box_hi), tuple(self.T_world_camera[:3, 3].tolist()))
+        cache = self.__dict__.setdefault("_view_hulls", {})
+        if key not in cache:
+            lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
+            corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            cache[key] = ConvexHull(np.vstack([corners, self.T_world_camera[:3, 3]])).equations
+        n, d = cache[key][:, :3], cache[key][:, 3]  # outward unit normals: n . x + d <= 0 inside
         signed = np.atleast_2d(centres_world) @ n.T + d
         return ~np.any(signed > np.asarray(radii, float)[:, None], axis=1)
 

@@ -61,6 +61,7 @@ class DepthSensor:
         self._lut = segmentation_lut(world)
         self._geom_type = int(mujoco.mjtObj.mjOBJ_GEOM)
         self._table_top: np.ndarray | None = None
+        self._coarse = None  # (factor, renderer, pixel rays in world axes) of coarse_geoms
 
     def render(self) -> tuple[np.ndarray, np.ndarray]:
         """Ideal ``depth`` (H x W float32 [m], background at the far clip) and ``seg`` (H x W int32)
@@ -69,11 +70,12 @@ class DepthSensor:
         seg = np.where(geoms >= 0, self._lut[geoms], SEG_BACKGROUND).astype(np.int32)
         return depth, seg
 
-    def render_geoms(self) -> tuple[np.ndarray, np.ndarray]:
+    def render_geoms(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Ideal ``depth`` (H x W float32 [m]) and the id of the MuJoCo geom seen at each pixel (H x W
-        int32, -1 where none): which pixels a part of the robot covers."""
+        int32, -1 where none): which pixels a part of the robot covers. ``data``: another state of the
+        world's model to render (e.g. the robot in a configuration it will reach; default: the world's)."""
         r = self._renderer
-        r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
+        r.update_scene(self.world.data if data is None else data, camera=OVERHEAD_CAMERA)
         r.enable_depth_rendering()
         depth = r.render().copy()
         r.enable_segmentation_rendering()
@@ -109,6 +111,31 @@ class DepthSensor:
         """(H, W, 3) float32 world points [m] of a camera-frame ``depth`` image (H, W) [m] of this camera."""
         return self._rays_world * np.asarray(depth, np.float32)[..., None] + self._origin
 
+    def coarse_geoms(self, data: mujoco.MjData, factor: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A render ``factor`` times coarser on each side (cheap: for views of configurations the robot
+        will reach): ideal ``depth`` (h x w [m]), geom ids (h x w, -1 where none) and the world points of
+        the depth (h x w x 3 [m]). Coarse pixel ``(r, c)`` sees what full pixels ``(factor r ..
+        factor r + factor - 1, factor c ..)`` see."""
+        if self._coarse is None or self._coarse[0] != factor:
+            m = self.world.model
+            h, w = self.height // factor, self.width // factor
+            cam = PinholeCamera.from_mujoco(m, self.world.data, OVERHEAD_CAMERA, w, h)
+            rays = (cam.pixel_rays() @ cam.T_world_camera[:3, :3].T).astype(np.float32)
+            self._coarse = (factor, mujoco.Renderer(m, h, w), rays)
+        _, r, rays = self._coarse
+        r.update_scene(data, camera=OVERHEAD_CAMERA)
+        r.enable_depth_rendering()
+        depth = r.render().copy()
+        r.enable_segmentation_rendering()
+        raw = r.render()
+        r.disable_segmentation_rendering()
+        ids = np.where(raw[..., 1] == self._geom_type, raw[..., 0], -1).astype(np.int32)
+        return depth, ids, rays * depth[..., None] + self._origin
+
+    def world_points_at(self, depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """(N, 3) float32 world points [m] of the pixels ``(rows, cols)`` of a camera-frame ``depth`` image."""
+        return self._rays_world[rows, cols] * np.asarray(depth, np.float32)[rows, cols][:, None] + self._origin
+
     def render_rgb(self) -> np.ndarray:
         """(H, W, 3) uint8 colour picture from the same camera (for people; not part of a capture)."""
         r = self._renderer
@@ -137,6 +164,9 @@ class DepthSensor:
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+        if self._coarse is not None:
+            self._coarse[1].close()
+            self._coarse = None
 
     def __enter__(self) -> "DepthSensor":
         return self

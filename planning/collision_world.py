@@ -355,6 +355,10 @@ class ArmChecker:
         # testing every pair, same answers (tests/test_collision_world.py checks that).
         self.broadphase = pin.BroadPhaseManager_SSaPCollisionManager(self.model, gm, self.geom_data)
         self.pair_names = [(self.names[a], self.names[b]) for a, b in pairs]
+        # Which pairs hold a shape of the other arm (robot shapes keep their indices unless part="tool_scene").
+        other = "right" if arm == "left" else "left"
+        others = set(table.moving[other]) if part != "tool_scene" else set()
+        self._with_other_arm = np.array([a in others or b in others for a, b in pairs], dtype=bool)
         self.q_idx = robot.q_indices(arm)
         self.checks = 0  # states checked so far (for statistics)
 
@@ -372,6 +376,13 @@ class ArmChecker:
         """Every colliding pair of geometry names at ``q_full`` (empty when valid)."""
         pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, np.asarray(q_full, float), False)
         return [self.pair_names[k] for k, r in enumerate(self.geom_data.collisionResults) if r.isCollision()]
+
+    def touches_other_arm(self, q_full: np.ndarray) -> bool:
+        """Whether ``arm`` (or its held object) collides with the other arm at ``q_full`` (both arms
+        where it gives them; the table, the bins and the scene are not asked about)."""
+        pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, np.asarray(q_full, float), False)
+        hits = np.array([r.isCollision() for r in self.geom_data.collisionResults], dtype=bool)
+        return bool(np.any(hits & self._with_other_arm))
 
     def arm_state_valid(self, q_base: np.ndarray, q_arm: np.ndarray) -> bool:
         q = np.array(q_base, dtype=float)

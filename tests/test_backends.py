@@ -336,7 +336,7 @@ def test_together_opens_the_fingers_while_the_arm_moves(cfg, motions):
     assert be.run_until_idle(3.0) and be.tool("right").finger_width_m < 1e-3
     width = 0.04
     open_ = ToolCommand("right", lambda: be.open_gripper("right", width), label="open")
-    runner = ScriptRunner(SimpleNamespace(backend=be, arm_still_until={"left": 0.0, "right": 0.0}),
+    runner = ScriptRunner(SimpleNamespace(backend=be, arm_still_until={"left": 0.0, "right": 0.0}, background={}, off_plan=set()),
                           Script([Together([open_, Move([traj], label="move")])]))
     t0 = be.time_s
     while runner.advance() is Status.RUNNING:
@@ -359,6 +359,7 @@ def test_an_arm_that_let_go_starts_its_next_motion_only_once_the_object_fell_cle
         def __init__(self, backend):
             self.backend, self.wait_until = backend, 0.0
             self.arm_still_until = {"left": 0.0, "right": 0.0}
+            self.background, self.off_plan = {}, set()  # no carries in the background
 
         def wait_sim(self, duration_s):
             self.wait_until = max(self.wait_until, self.backend.time_s + duration_s)

@@ -145,3 +145,28 @@ def test_never_colliding_pairs_really_do_not_collide(cfg, robot_model):
     lo, hi = robot_model.model.lowerPositionLimit, robot_model.model.upperPositionLimit
     for _ in range(3000):
         assert not pin.computeCollisions(robot_model.model, data, gm, gd, rng.uniform(lo, hi), True)
+
+
+def test_touching_the_other_arm_is_told_apart_from_other_collisions(cfg, robot_model, home):
+    """``touches_other_arm`` (the test of a motion against a carry in the background) is true exactly
+    when a colliding pair holds a shape of the other arm; the table, the bins and the body do not count.
+    A box held by the right arm that reaches the left arm's tool touches it."""
+    world = CollisionWorld(robot_model, cfg)
+    checker = world.checker("left")
+    assert not checker.touches_other_arm(home)
+    rng = np.random.default_rng(0)
+    touching = other_only = 0
+    for q in _random_arm_states(robot_model, home, "left", 200, rng):
+        hits = checker.collisions(q)
+        with_right = any("_r/" in name or "_r_" in name for pair in hits for name in pair)
+        assert checker.touches_other_arm(q) is with_right
+        touching += with_right
+        other_only += bool(hits) and not with_right
+    assert touching >= 10 and other_only >= 10
+    T_r, T_l = robot_model.fk(home, "tcp_r"), robot_model.fk(home, "tcp_l")
+    reach = np.eye(4)
+    reach[:3, 3] = T_r[:3, :3].T @ (0.5 * (T_l[:3, 3] - T_r[:3, 3]))  # centred halfway to the left tool
+    half = 0.5 * np.linalg.norm(T_l[:3, 3] - T_r[:3, 3]) + 0.02
+    box = AttachedObject("right", (half, half, half), reach)
+    assert world.checker("right", attached=box).touches_other_arm(home)
+    assert not world.checker("right").touches_other_arm(home)

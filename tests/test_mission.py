@@ -54,6 +54,25 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     assert list((kinematic_run / "perception").glob("proposals_*.png"))
 
 
+def test_a_carry_out_of_view_goes_on_while_the_next_cycle_acts(kinematic_run):
+    """With ``mission.place_overlap`` (the default) a carry that has left the camera's view goes on in
+    the background: the next cycle perceives and selects the other arm's pick before that carry's
+    attempt is logged, and its place event says how long it went on."""
+    events = read_events(kinematic_run / "mission.jsonl")
+    places = [e for e in events if e["event"] == "place" and e.get("background_s", 0.0) > 0.0]
+    assert places
+    attempts = [e for e in events if e["event"] == "attempt"]
+    overlapped = 0
+    for place in places:
+        attempt = next(a for a in reversed(attempts) if a["arm"] == place["arm"] and a["t_sim"] <= place["t_sim"])
+        begun = [e for e in events if e["event"] == "select" and e.get("arm") not in (None, place["arm"])
+                 and place["t_sim"] - place["background_s"] <= e["t_sim"] < attempt["t_sim"]]
+        overlapped += bool(begun)
+    assert overlapped >= 1
+    summary = json.loads((kinematic_run / "summary.json").read_text())
+    assert summary["attempts"] == len(attempts) and summary["removed"] == 3
+
+
 @pytest.fixture(scope="module")
 def mujoco_run(tmp_path_factory):
     """The three-object mission in MuJoCo, recording per grasp approach the fingers' widest gap while the
@@ -533,4 +552,58 @@ def test_an_arm_over_its_bin_stays_unless_it_hides_the_table_volume():
         put(q)
         assert np.allclose(m.robot.fk(m.q_full(), m.robot.tcp_frame("right"))[:3, 3], [0.04, -0.40, 0.20], atol=2e-3)
         assert m.arm_in_view("right") is in_view
+    # The same test of configurations the arm will reach (a carry's path; a coarser render), the arm at home.
+    put(m.home["right"])
+    for q, in_view in ((stays, False), (goes, True)):
+        assert m.arm_in_view("right", q_arm=np.array(q)) is in_view
+    # With a held box hanging from the tool over the bin down into the table's corner, it must go.
+    from planning.collision_world import AttachedObject
+
+    below = np.eye(4)
+    below[2, 3] = 0.12
+    assert m.arm_in_view("right", q_arm=np.array(stays), attached=AttachedObject("right", (0.17, 0.05, 0.1), below))
+    m.close()
+
+
+def test_motions_beside_a_carry_in_the_background_wait_unless_they_keep_clear():
+    """A step of the arm whose carry goes on in the background waits for it to end; a motion of the
+    other arm starts beside it only when the two never meet on the way (tested against where the
+    carry's plan has the arm at each moment), and waits for it otherwise."""
+    from py_trees.common import Status
+
+    from behaviors.base import Background, Move, Script, ScriptRunner
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    q = m.q_full()
+
+    def plan(arm, xyz):
+        res = m.planner.plan(PlanRequest(arm, q, target=make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), xyz), seed=0))
+        assert res.success, res.reason
+        return res.trajectory
+
+    centre = plan("right", [0.40, -0.02, 0.12])  # the right arm's "carry", through the middle of the table
+    carry = ScriptRunner(m, Script([Move([centre], label="to bin")]), background=True)
+    assert carry.advance() is Status.RUNNING
+    m.run_in_background(Background("right", carry, lambda ok, why: None))
+    m.backend.step()
+    assert 0.0 < m.background["right"].remaining_s(m.backend.time_s) < centre.duration
+    assert np.allclose(m.q_plan()[m.robot.q_indices("right")], centre.q[-1])
+
+    own = ScriptRunner(m, Script([Move([plan("right", [0.35, -0.3, 0.2])], label="next")]))
+    meets = ScriptRunner(m, Script([Move([plan("left", [0.40, 0.02, 0.12])], label="meets")]))
+    clear = ScriptRunner(m, Script([Move([plan("left", [0.30, 0.45, 0.25])], label="clear")]))
+    assert own.advance() is Status.RUNNING and not own._started  # waits for its own arm's carry
+    assert meets.advance() is Status.RUNNING and not meets._started  # would meet it in the middle
+    assert clear.advance() is Status.RUNNING and clear._started  # keeps to its side: starts at once
+    assert m._awaited == {"right"}
+    while m.background:
+        m.backend.step()
+        m._advance_background()
+    assert not m.backend.motion("right").busy
     m.close()

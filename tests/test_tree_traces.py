@@ -134,10 +134,10 @@ def test_script_check_step_fails_the_script_with_its_reason():
     from behaviors.base import Check, Script, ScriptRunner
 
     calls = []
-    ok = ScriptRunner(SimpleNamespace(backend=None), Script([Check(lambda: calls.append(1) or "", label="a"),
+    ok = ScriptRunner(SimpleNamespace(backend=None, background={}, off_plan=set()), Script([Check(lambda: calls.append(1) or "", label="a"),
                                                             Check(lambda: calls.append(2) or "", label="b")]))
     assert ok.advance() is Status.SUCCESS and calls == [1, 2]
-    bad = ScriptRunner(SimpleNamespace(backend=None), Script([Check(lambda: "slip: dropped on the way", label="over the bin"),
+    bad = ScriptRunner(SimpleNamespace(backend=None, background={}, off_plan=set()), Script([Check(lambda: "slip: dropped on the way", label="over the bin"),
                                                              Check(lambda: calls.append(3) or "", label="never")]))
     assert bad.advance() is Status.FAILURE
     assert bad.reason == "over the bin: slip: dropped on the way" and 3 not in calls
