@@ -103,14 +103,15 @@ class Retract(ScriptLeaf):
     def _escape(self, arm: str, q: np.ndarray, cloud):
         """A slow joint move from ``q`` (full configuration) to the first configuration clear of
         everything, toward home or toward an IK solution with the tool ``ESCAPE_RISE`` higher (whichever
-        gets the tool higher), when on the way only the table is touched; None when there is none."""
+        gets the tool higher), when on the way only the table or the robot's body is touched (a carried
+        object caught on the body left the arm against it); None when there is none."""
         m = self.mission
         t0 = time.perf_counter()
         idx = m.robot.q_indices(arm)
         checker = m.planner.world(cloud, q).checker(arm)
 
         def only_table(q_full) -> bool:
-            return all("table" in pair for pair in checker.collisions(q_full))
+            return all("table" in pair or any(name.startswith("yumi_body") for name in pair) for pair in checker.collisions(q_full))
 
         if not only_table(q):
             return None  # touching something else than the table: not for a blind move

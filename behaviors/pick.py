@@ -41,6 +41,9 @@ CARRY_WALL_CLEARANCE = 0.01
 BACK_OUT_DISTANCE = 0.06
 BACK_OUT_STEP = 0.01
 BACK_OUT_SPEED = 0.3
+#: [rad] a blocked arm that the contact pushed at most this far off its path (any joint) still backs
+#: out along it (its first waypoint is where it is)
+BACK_OUT_MAX_GAP = 0.15
 #: [s] a carry's path is tested for the camera's view this often (back from its end) to find where it
 #: can go on in the background
 HANDOFF_STEP_S = 0.15
@@ -452,7 +455,7 @@ def back_out(m, arm: str, q: np.ndarray):
     traj, t_back = noted
     idx = m.robot.q_indices(arm)
     qa = q[idx]
-    if np.max(np.abs(traj.sample(t_back)[0] - qa)) > m.cfg.control.tracking.start_tolerance_rad:
+    if np.max(np.abs(traj.sample(t_back)[0] - qa)) > BACK_OUT_MAX_GAP:
         return None  # it moved on since
     t0 = time.perf_counter()
     tcp = m.robot.tcp_frame(arm)

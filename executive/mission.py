@@ -9,6 +9,9 @@
   until idle otherwise (``pgs clear``).
 - :meth:`Mission.run` ticks until the tree's ``MissionOver`` leaf ends the mission, then logs ``end``
   and writes ``summary.json``.
+- A carry to the bin that has left the camera's view for good goes on in the background
+  (:attr:`Mission.background`, handed over by Place): it advances after every tick and while the
+  backend steps, the tree moves on meanwhile, and the mission ends only once it has.
 
 The simulator's ground truth (which object moved where) is read for the event log and the score only
 (``attempt.object``, ``removed``); every decision uses the sensor and the tool sensors.

@@ -233,6 +233,51 @@ def test_retract_escapes_a_touch_of_the_table():
     m.close()
 
 
+def test_retract_escapes_a_touch_of_the_robots_body():
+    """An arm left against the robot's body (a carried object caught on it stopped the carry there):
+    the escape also gets it clear, touching nothing but the body (or the table) on the way."""
+    import numpy as np
+
+    from behaviors.perceive import Retract
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, idx = "right", m.robot.q_indices("right")
+    q = m.q_full()
+    checker = m.planner.world(None, q).checker(arm)
+
+    def body_only(qf):
+        hits = checker.collisions(qf)
+        return hits and all(any(n.startswith("yumi_body") for n in pair) for pair in hits)
+
+    rng, lim = np.random.default_rng(1), m.robot.limits(arm)
+    found = 0
+    for _ in range(3000):
+        qt = q.copy()
+        qt[idx] = m.home[arm] + rng.uniform(-1.0, 1.0, 7) * 0.5 * (lim.upper - lim.lower)
+        qt[idx] = np.clip(qt[idx], lim.lower, lim.upper)
+        if not body_only(qt):
+            continue
+        escape = Retract("Retract", m)._escape(arm, qt, None)
+        if escape is None:
+            continue  # no clear configuration within the escape's reach toward home or up
+        q_end = qt.copy()
+        q_end[idx] = escape.q[-1]
+        assert checker.is_valid(q_end)
+        for s in np.linspace(0.0, 1.0, 11):
+            qs = qt.copy()
+            qs[idx] = qt[idx] + s * (escape.q[-1] - qt[idx])
+            assert all("table" in pair or any(n.startswith("yumi_body") for n in pair) for pair in checker.collisions(qs))
+        found += 1
+        if found == 3:
+            break
+    assert found == 3
+    m.close()
+
+
 def test_fingers_open_on_the_way_only_outward_and_in_time():
     """Approach opens the fingers while the arm moves when they open outward and can be open before
     the tool nears the grasp; when they must close in (they would be wider than the approach was
@@ -396,7 +441,7 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     an arm that moved on since has no way back."""
     import numpy as np
 
-    from behaviors.pick import BACK_OUT_DISTANCE, back_out
+    from behaviors.pick import BACK_OUT_DISTANCE, BACK_OUT_MAX_GAP, back_out
     from executive.config import load_config
     from executive.mission import Mission
     from planning.motion import PlanRequest
@@ -436,6 +481,14 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
         qs[idx] = qk
         gone.append(float(np.linalg.norm(m.robot.fk(qs, tcp)[:3, 3] - p0)))
     assert BACK_OUT_DISTANCE - 0.005 <= gone[-1] <= BACK_OUT_DISTANCE + 0.015
+
+    # Pushed a little off the path by the contact (within BACK_OUT_MAX_GAP): it still backs out along it.
+    pushed = traj.sample(t_back)[0]
+    pushed[3] += 0.5 * BACK_OUT_MAX_GAP
+    m.backend.set_arm(arm, pushed)
+    back = back_out(m, arm, m.q_full())
+    assert back is not None and np.allclose(back.q[0], pushed, atol=1e-9)
+    assert np.min(np.max(np.abs(path - back.q[-1]), axis=1)) < 0.02
 
     m.backend.set_arm(arm, m.home[arm])  # moved on since: no way back from here
     assert back_out(m, arm, m.q_full()) is None
