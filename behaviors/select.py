@@ -192,9 +192,6 @@ class SelectPrehensile(JobLeaf):
                 rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1
                 # An object that slipped or did not seal with this tool before: prefer the other tool.
                 rank *= 0.5 ** obj.failed_kinds.get(kind, 0)
-                # An arm still carrying to its bin starts only once that is over; the other may start now.
-                if arm in m.background:
-                    rank *= m.cfg.mission.busy_arm_rank
                 candidates.append((rank, bool(reach[i]), kind, arm, int(i)))
         if not candidates:
             return None, [], self._wanted_without_candidates()

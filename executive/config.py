@@ -1287,7 +1287,6 @@ class MissionConfig:
     gripper_preopen_margin: float  # [m] opening beyond the proposal's width while approaching
     suction_standoff: float  # [m] the cup face stops this far short of the perceived surface
     height_preference: float  # ranking factor 1 + this x (object top height / 0.1 m)
-    busy_arm_rank: float  # ranking factor of the candidates of an arm whose carry still goes on in the background
     centre_sigma: float  # [m] ranking weight exp(-d^2 / 2 sigma^2) of the tool's distance d from the object centre
     max_unsealed_suctions: int  # suction attempts on an object in which no vacuum built (the cup at its pose), then no more suction on it
     max_failed_attempts_per_object: int  # failed attempts after which an object is given up
@@ -1332,7 +1331,6 @@ class MissionConfig:
         _check(0.0 <= self.gripper_preopen_margin <= 0.03, "gripper_preopen_margin", f"must be in [0, 0.03] m, got {self.gripper_preopen_margin}")
         _check(0.0 <= self.suction_standoff <= 0.01, "suction_standoff", f"must be in [0, 0.01] m, got {self.suction_standoff}")
         _check(0.0 <= self.height_preference <= 10.0, "height_preference", f"must be in [0, 10], got {self.height_preference}")
-        _check(0.0 < self.busy_arm_rank <= 1.0, "busy_arm_rank", f"must be in (0, 1] (1: no preference), got {self.busy_arm_rank}")
         _check(0.001 <= self.centre_sigma <= 1.0, "centre_sigma", f"must be in [0.001, 1] m, got {self.centre_sigma}")
         _check(1 <= self.max_failed_attempts_per_object <= 100, "max_failed_attempts_per_object",
                f"must be in [1, 100], got {self.max_failed_attempts_per_object}")

@@ -260,7 +260,6 @@ mission:
   gripper_preopen_margin: 0.003    # [m] fingers open this much wider than the proposal (which has the collision-tested margins), up to the 50 mm maximum: slack for perception error
   suction_standoff: 0.002          # [m] the cup stops this far short of the perceived surface (the lip reaches the rest)
   height_preference: 1.0           # ranking x (1 + this x top height / 10 cm): the top of a pile first
-  busy_arm_rank: 1.0               # ranking x this for an arm whose carry still goes on in the background (1: no preference for the free arm)
   centre_sigma: 0.015              # [m] ranking favours tool poses near the object's centre (wrench resistance)
   max_unsealed_suctions: 1         # suctions on an object in which no vacuum built at all (the cup where it should be), then no more suction on it (a porous or woven top; over 120 missions every such suction was on a porous object, and the second one failed too)
   max_failed_attempts_per_object: 2
