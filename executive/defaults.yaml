@@ -278,7 +278,8 @@ mission:
   # Once a carry to the bin has left the camera's view of the table for good (what is left of it, the
   # release over the bin included), it goes on in the background: the next cycle perceives, selects and
   # moves the other arm meanwhile (a motion that would meet the carrying arm waits for it to finish).
-  place_overlap: true
+  # Off by default: forty seeds gained 3 % of time per pick, the bench lost SR (README, twelfth session).
+  place_overlap: false
   release_wait_s: 0.3              # [s] after a release over the bin that arm stays still this long (the object falls clear); the next cycle perceives meanwhile
   engage_timeout_s: 2.5            # [s]
   pictures: true

@@ -54,10 +54,27 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     assert list((kinematic_run / "perception").glob("proposals_*.png"))
 
 
-def test_a_carry_out_of_view_goes_on_while_the_next_cycle_acts(kinematic_run):
-    """With ``mission.place_overlap`` (the default) a carry that has left the camera's view goes on in
-    the background: the next cycle perceives and selects the other arm's pick before that carry's
-    attempt is logged, and its place event says how long it went on."""
+@pytest.fixture(scope="module")
+def overlap_run(tmp_path_factory):
+    """The three-object kinematic mission with ``mission.place_overlap`` on."""
+    out = tmp_path_factory.mktemp("overlap")
+    cfg = out / "overlap.yaml"
+    cfg.write_text("mission:\n  place_overlap: true\n")
+    assert main(["clear", "--scene", str(SCENE), "--backend", "kinematic", "--config", str(cfg), "--out", str(out)]) == 0
+    return out
+
+
+def test_without_place_overlap_every_carry_ends_before_the_next_cycle(kinematic_run):
+    events = read_events(kinematic_run / "mission.jsonl")
+    assert not any("background_s" in e for e in events)
+
+
+def test_a_carry_out_of_view_goes_on_while_the_next_cycle_acts(overlap_run):
+    """With ``mission.place_overlap`` a carry that has left the camera's view goes on in the
+    background: the next cycle perceives and selects the other arm's pick before that carry's
+    attempt is logged, and its place event says how long it went on; the summary still agrees with
+    the event log."""
+    kinematic_run = overlap_run
     events = read_events(kinematic_run / "mission.jsonl")
     places = [e for e in events if e["event"] == "place" and e.get("background_s", 0.0) > 0.0]
     assert places
@@ -71,6 +88,10 @@ def test_a_carry_out_of_view_goes_on_while_the_next_cycle_acts(kinematic_run):
     assert overlapped >= 1
     summary = json.loads((kinematic_run / "summary.json").read_text())
     assert summary["attempts"] == len(attempts) and summary["removed"] == 3
+    again = summarize(events)
+    for key in INTERFACE_FIELDS:
+        assert again[key] == summary[key], key
+    assert all(b["t_sim"] >= a["t_sim"] for a, b in zip(events, events[1:]))
 
 
 @pytest.fixture(scope="module")
