@@ -375,7 +375,7 @@ class Place(ScriptLeaf):
         """Where the carry can go on in the background: (index of the move, [s] into it) from which on
         the arm and the object it holds stay out of the camera's view of the table volume to the end of
         the last move (checked every ``HANDOFF_STEP_S`` back from there); None when the end itself is in
-        view, or when the test is too costly (each test that needs a render counts)."""
+        view."""
         m, a = self.mission, self.mission.action
         samples = [(k, float(t)) for k, traj in enumerate(moves)
                    for t in np.append(np.arange(0.0, traj.duration, HANDOFF_STEP_S), traj.duration)]

@@ -70,12 +70,13 @@ class DepthSensor:
         seg = np.where(geoms >= 0, self._lut[geoms], SEG_BACKGROUND).astype(np.int32)
         return depth, seg
 
-    def render_geoms(self, data: mujoco.MjData | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def render_geoms(self) -> tuple[np.ndarray, np.ndarray]:
         """Ideal ``depth`` (H x W float32 [m]) and the id of the MuJoCo geom seen at each pixel (H x W
-        int32, -1 where none): which pixels a part of the robot covers. ``data``: another state of the
-        world's model to render (e.g. the robot in a configuration it will reach; default: the world's)."""
-        r = self._renderer
-        r.update_scene(self.world.data if data is None else data, camera=OVERHEAD_CAMERA)
+        int32, -1 where none): which pixels a part of the robot covers."""
+        return self._depth_and_geoms(self._renderer, self.world.data)
+
+    def _depth_and_geoms(self, r: mujoco.Renderer, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        r.update_scene(data, camera=OVERHEAD_CAMERA)
         r.enable_depth_rendering()
         depth = r.render().copy()
         r.enable_segmentation_rendering()
@@ -123,13 +124,7 @@ class DepthSensor:
             rays = (cam.pixel_rays() @ cam.T_world_camera[:3, :3].T).astype(np.float32)
             self._coarse = (factor, mujoco.Renderer(m, h, w), rays)
         _, r, rays = self._coarse
-        r.update_scene(data, camera=OVERHEAD_CAMERA)
-        r.enable_depth_rendering()
-        depth = r.render().copy()
-        r.enable_segmentation_rendering()
-        raw = r.render()
-        r.disable_segmentation_rendering()
-        ids = np.where(raw[..., 1] == self._geom_type, raw[..., 0], -1).astype(np.int32)
+        depth, ids = self._depth_and_geoms(r, data)
         return depth, ids, rays * depth[..., None] + self._origin
 
     def world_points_at(self, depth: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
