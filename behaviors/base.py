@@ -142,6 +142,15 @@ class Script:
     data: dict = field(default_factory=dict)
 
 
+def step_trajectories(step) -> list[Trajectory]:
+    """The trajectories a script step starts (a Move's, or those of the Moves in a Together)."""
+    if isinstance(step, Move):
+        return list(step.trajectories)
+    if isinstance(step, Together):
+        return [t for sub in step.steps if isinstance(sub, Move) for t in sub.trajectories]
+    return []
+
+
 def step_arms(step) -> list[str]:
     """The arms a script step moves or commands (none for waits and checks)."""
     if isinstance(step, Move):
@@ -211,8 +220,7 @@ class ScriptRunner:
                 return True
         if id(step) in self._cleared:
             return False
-        moves = [step] if isinstance(step, Move) else [s for s in getattr(step, "steps", []) if isinstance(s, Move)]
-        for traj in (t for mv in moves for t in mv.trajectories):
+        for traj in step_trajectories(step):
             for other in list(m.background):
                 if not m.clear_of_background(traj, other):
                     m.await_background(other)
@@ -226,9 +234,8 @@ class ScriptRunner:
         m = self.mission
         if not m.off_plan:
             return ""
-        moves = [step] if isinstance(step, Move) else [s for s in getattr(step, "steps", []) if isinstance(s, Move)]
         b, tol = m.backend, m.cfg.control.tracking.start_tolerance_rad
-        for traj in (t for mv in moves for t in mv.trajectories if t.arm in m.off_plan):
+        for traj in (t for t in step_trajectories(step) if t.arm in m.off_plan):
             gap = float(np.max(np.abs(np.asarray(traj.q[0], float) - b.q(traj.arm))))
             if gap > tol:
                 return f"the {traj.arm} arm is {gap:.3f} rad from where this motion was planned to start"
@@ -237,10 +244,8 @@ class ScriptRunner:
     def _held(self, step) -> bool:
         """Whether ``step`` would start a motion of an arm that must stay still for now (:class:`LetGo`);
         the runner is asked to let that time pass."""
-        if isinstance(step, Move):
-            arms = [t.arm for t in step.trajectories]
-        elif isinstance(step, Together):
-            arms = [t.arm for sub in step.steps if isinstance(sub, Move) for t in sub.trajectories]
+        if isinstance(step, (Move, Together)):
+            arms = [t.arm for t in step_trajectories(step)]
         elif isinstance(step, Planned):
             arms = [step.arm]
         else:
@@ -308,6 +313,12 @@ class ScriptRunner:
                 self.mission.motion_blocked(traj, s)
         return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
 
+    def move_elapsed(self, t_s: float) -> float | None:
+        """[s] into the current step at sim time ``t_s`` when it is a Move under way; None otherwise."""
+        if not self._started or self.index >= len(self.script.steps) or not isinstance(self.script.steps[self.index], Move):
+            return None
+        return t_s - self.step_t0
+
     def advance(self) -> Status:
         """Start or poll the current step; SUCCESS when all are done, FAILURE when a motion failed."""
         steps = self.script.steps
@@ -353,14 +364,18 @@ class Background:
         steps = r.script.steps[r.index:]
         return [t for s in steps if isinstance(s, Move) for t in s.trajectories if t.arm == self.arm]
 
+    def _into_moves(self, t_s: float) -> float:
+        """[s] into the remaining moves at sim time ``t_s`` (counted from now when none is under way)."""
+        elapsed = self.runner.move_elapsed(t_s)
+        return elapsed if elapsed is not None else t_s - self.runner.mission.backend.time_s
+
     def q_at(self, t_s: float) -> np.ndarray:
         """[rad] the arm's 7 joints at sim time ``t_s`` as its remaining moves plan them (one after the
         other from the current one's start; at the last one's end after that)."""
-        r, moves = self.runner, self._moves_left()
+        moves = self._moves_left()
         if not moves:
             return self.runner.mission.backend.q(self.arm)
-        started = r._started and isinstance(r.script.steps[r.index], Move)
-        t = t_s - (r.step_t0 if started else self.runner.mission.backend.time_s)
+        t = self._into_moves(t_s)
         for traj in moves:
             if t <= traj.duration:
                 return traj.sample(traj.t[0] + max(t, 0.0))[0]
@@ -369,12 +384,8 @@ class Background:
 
     def remaining_s(self, t_s: float) -> float:
         """[s] of its planned motion left after sim time ``t_s``."""
-        r, moves = self.runner, self._moves_left()
-        if not moves:
-            return 0.0
-        started = r._started and isinstance(r.script.steps[r.index], Move)
-        elapsed = t_s - (r.step_t0 if started else t_s)
-        return max(0.0, sum(t.duration for t in moves) - elapsed)
+        moves = self._moves_left()
+        return max(0.0, sum(t.duration for t in moves) - self._into_moves(t_s)) if moves else 0.0
 
     def final_q(self) -> np.ndarray:
         """[rad] the arm's 7 joints where its remaining moves end."""

@@ -394,8 +394,8 @@ class Place(ScriptLeaf):
             return status
         k, t = r.script.data["handoff"]
         m, a = self.mission, self.mission.action
-        elapsed = m.backend.time_s - r.step_t0 if r._started else 0.0
-        if not (r.index > k or (r.index == k and r._started and elapsed >= t - 1e-9)):
+        elapsed = r.move_elapsed(m.backend.time_s)
+        if not (r.index > k or (r.index == k and elapsed is not None and elapsed >= t - 1e-9)):
             return status
         # Out of the camera's view for good: the rest of the carry goes on while the tree moves on.
         r.background = True

@@ -73,16 +73,21 @@ class PushAction:
     trajectories: list[Trajectory] = field(default_factory=list)
 
 
-def lowest_point_z(mission, arm: str) -> float:
-    """[m] world height of the lowest point of ``arm``'s collision shapes where the arm is now."""
-    return mission.shape_set.lowest_z(mission.q_full(), arm)
+def lowest_point_z(mission, arm: str, q: np.ndarray | None = None) -> float:
+    """[m] world height of the lowest point of ``arm``'s collision shapes at the full configuration
+    ``q`` (default: where the arm is now)."""
+    return mission.shape_set.lowest_z(mission.q_full() if q is None else q, arm)
+
+
+def over_bin(mission, arm: str, xy: np.ndarray) -> bool:
+    """Whether world point ``xy`` [m] lies above ``arm``'s bin (within its walls, seen from above)."""
+    d = mission.cfg.world.dropoff
+    return bool(np.all(np.abs(np.asarray(xy) - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)))
 
 
 def tool_over_bin(mission, arm: str) -> bool:
-    """Whether ``arm``'s tool is above its bin (within its walls, seen from above)."""
-    d = mission.cfg.world.dropoff
-    xy = mission.backend.T_world_tcp(arm)[:2, 3]
-    return bool(np.all(np.abs(xy - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)))
+    """Whether ``arm``'s tool is above its bin now."""
+    return over_bin(mission, arm, mission.backend.T_world_tcp(arm)[:2, 3])
 
 
 def bin_lid(mission, arm: str, q: np.ndarray | None = None) -> np.ndarray:
@@ -93,14 +98,13 @@ def bin_lid(mission, arm: str, q: np.ndarray | None = None) -> np.ndarray:
     now)."""
     q = mission.q_full() if q is None else q
     d = mission.cfg.world.dropoff
-    xy = mission.robot.fk(q, mission.robot.tcp_frame(arm))[:2, 3]
-    if not np.all(np.abs(xy - np.asarray(getattr(d, arm), float)) <= 0.5 * np.asarray(d.bin_size[:2], float)):
+    if not over_bin(mission, arm, mission.robot.fk(q, mission.robot.tcp_frame(arm))[:2, 3]):
         return np.zeros((0, 3))
     centre = np.asarray(getattr(d, arm), float)
     half = 0.5 * np.asarray(d.bin_size[:2], float)
     # The scene octree's leaf holding a lid point may reach one leaf above it.
     col = mission.cfg.planning.collision
-    z = mission.shape_set.lowest_z(q, arm) - col.padding - col.octree_resolution - BIN_LID_GAP
+    z = lowest_point_z(mission, arm, q) - col.padding - col.octree_resolution - BIN_LID_GAP
     if z <= d.bin_size[2]:
         return np.zeros((0, 3))
     xs = centre[0] + np.arange(-half[0], half[0] + 1e-9, BIN_LID_SPACING)

@@ -401,11 +401,7 @@ class Mission:
         depth, geom_ids = self.sensor.render_geoms() if on_job_thread else self._executor.submit(self.sensor.render_geoms).result()
         arm_px = np.isin(geom_ids, mj_geoms[arm])
         if box_corners is not None:
-            rows, cols = self.sensor.camera.pixel_of(box_corners)
-            h, w = arm_px.shape
-            r0, r1 = np.clip([rows.min(), rows.max() + 1], 0, h)
-            c0, c1 = np.clip([cols.min(), cols.max() + 1], 0, w)
-            arm_px[r0:r1, c0:c1] = True
+            self._cover_box(arm_px, box_corners, 1)
         rows, cols = np.nonzero(arm_px)
         if len(rows) == 0:
             return False
@@ -417,6 +413,15 @@ class Mission:
             seen |= table_volume_mask(self.perception.capture.xyz_world[rows, cols], table, sensor.crop_z, g)
         return bool(np.any(seen))
 
+    def _cover_box(self, pixels: np.ndarray, box_corners: np.ndarray, factor: int) -> None:
+        """Mark in ``pixels`` (an image ``factor`` times coarser than the sensor's) the rectangle that
+        holds the box's corners (8, 3) [m] seen from the camera."""
+        rows, cols = self.sensor.camera.pixel_of(box_corners)
+        h, w = pixels.shape
+        r0, r1 = np.clip([rows.min() // factor, rows.max() // factor + 1], 0, h)
+        c0, c1 = np.clip([cols.min() // factor, cols.max() // factor + 1], 0, w)
+        pixels[r0:r1, c0:c1] = True
+
     def _coarse_view_hit(self, arm_px: np.ndarray, xyz: np.ndarray, box_corners: np.ndarray | None) -> bool:
         """The pixel test of :meth:`arm_in_view` on a coarse render (``arm_px`` (h, w): the arm's pixels;
         ``xyz`` (h, w, 3) [m]: the rendered points; ``box_corners``: a held box's, or None): a coarse
@@ -427,10 +432,7 @@ class Mission:
         f = VIEW_TEST_COARSENING
         h, w = arm_px.shape
         if box_corners is not None:
-            rows, cols = self.sensor.camera.pixel_of(box_corners)
-            r0, r1 = np.clip([rows.min() // f, rows.max() // f + 1], 0, h)
-            c0, c1 = np.clip([cols.min() // f, cols.max() // f + 1], 0, w)
-            arm_px[r0:r1, c0:c1] = True
+            self._cover_box(arm_px, box_corners, f)
         if not arm_px.any():
             return False
         table, sensor = self.cfg.world.table, self.cfg.sensor

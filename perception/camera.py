@@ -76,7 +76,7 @@ class PinholeCamera:
         hull's edges (a sphere is outside when it lies beyond one face plane by its radius)."""
         from scipy.spatial import ConvexHull
 
-        key = (tuple(float(v) for v in box_lo), tuple(float(v) for v in box_hi), tuple(self.T_world_camera[:3, 3].tolist()))
+        key = (tuple(float(v) for v in box_lo), tuple(float(v) for v in box_hi))  # the camera is frozen
         cache = self.__dict__.setdefault("_view_hulls", {})
         if key not in cache:
             lo, hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
