@@ -61,6 +61,13 @@ def log_attempt(mission, action, success: bool, **fields) -> None:
     mission.note(attempts=mission.attempts, successes=mission.successes)
 
 
+def carry_limits(m, kind: str) -> dict:
+    """The :class:`PlanRequest` limits of a motion holding an object picked by ``kind`` (grasp |
+    suction): ``mission.carry_speed`` of the acceleration and jerk limits, ``mission.carry_velocity``
+    of the velocity limits."""
+    return {"speed": getattr(m.cfg.mission.carry_speed, kind), "velocity": getattr(m.cfg.mission.carry_velocity, kind)}
+
+
 class Approach(ScriptLeaf):
     """Follow the planned approach; with the gripper, the fingers open a little wider than the grasp
     on the way. They go there before the arm moves when they would have to close in (the approach
@@ -154,7 +161,7 @@ class Lift(ScriptLeaf):
         for kw in tries:
             for height in (h, 0.6 * h):
                 res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
-                                         speed=getattr(m.cfg.mission.carry_speed, a.kind), seed=m.seed, **kw), "lift")
+                                         **carry_limits(m, a.kind), seed=m.seed, **kw), "lift")
                 if res.success:
                     return Script([Move([res.trajectory], label="lift")])
         return Script(failure=("plan", f"lift: {res.reason}"))
@@ -265,7 +272,7 @@ class Place(ScriptLeaf):
         q = m.q_full()
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
-        speed = getattr(m.cfg.mission.carry_speed, a.kind)
+        limits = carry_limits(m, a.kind)
         release = self._finger_release(a.arm) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
         watch = CarryWatch(m, a)
 
@@ -286,7 +293,7 @@ class Place(ScriptLeaf):
         # or (when the straight line passes too near the robot's body) out along y first at
         # ``mission.carry_via_x`` or farther from the body.
         z_carry = self._carry_height(T_now)
-        lines, ends = self._carry_lines(q, T_now, z_carry, cloud, exclude, speed)
+        lines, ends = self._carry_lines(q, T_now, z_carry, cloud, exclude, limits)
         if lines:
             return script(lines)
         # Then a free path: to the joints where a line the arm could follow but not sweep free ended over
@@ -298,7 +305,7 @@ class Place(ScriptLeaf):
         for (kind, goal), attached in [(goal, attached) for attached in (a.attached, None) for goal in goals]:
             where = ({"q_goal": goal} if kind == "q"
                      else {"target": make_T(rpy_to_matrix([np.pi, 0.0, goal]), [x, y, z_carry])})
-            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=exclude, attached=attached, speed=speed, seed=m.seed,
+            last = m.plan(PlanRequest(a.arm, q, cloud=cloud, exclude=exclude, attached=attached, **limits, seed=m.seed,
                                       max_tilt_rad=max_tilt, **where), "place")
             if last.success:
                 return script([last.trajectory])
@@ -325,9 +332,10 @@ class Place(ScriptLeaf):
         hang = float(T_now[2, 3]) - a.attached.lowest_z(T_now)
         return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + m.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
 
-    def _carry_lines(self, q: np.ndarray, T_now: np.ndarray, z_carry: float, cloud, exclude, speed: float) -> tuple[list | None, list]:
+    def _carry_lines(self, q: np.ndarray, T_now: np.ndarray, z_carry: float, cloud, exclude, limits: dict) -> tuple[list | None, list]:
         """Trajectories along straight tool lines to above the bin (None when no line set is free), and the
-        arm joints over the bin where a line the arm could follow was blocked (goals for a free path)."""
+        arm joints over the bin where a line the arm could follow was blocked (goals for a free path);
+        ``limits``: the :func:`carry_limits`."""
         m, a = self.mission, self.mission.action
         x, y = getattr(m.cfg.world.dropoff, a.arm)
         ends = []
@@ -336,7 +344,7 @@ class Place(ScriptLeaf):
             if np.linalg.norm(stroke) < 0.005:
                 return None, q_from
             res = m.plan(PlanRequest(a.arm, q_from, stroke=stroke, cloud=cloud, exclude=exclude, attached=a.attached,
-                                     speed=speed, seed=m.seed), purpose)
+                                     **limits, seed=m.seed), purpose)
             if not res.success:
                 if res.q_goal is not None and purpose == "place" and np.allclose(res.T_world_tcp[:2, 3], (x, y), atol=1e-6):
                     ends.append(np.asarray(res.q_goal, float))

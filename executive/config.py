@@ -848,7 +848,9 @@ class GripperControlConfig:
     hold it with that force. Pad contacts: ``friction`` (sliding) [-], ``solref`` [time constant s,
     damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``. The width sensor reads "an object
     between the fingers" when they stopped more than ``width_tolerance_m`` wider than commanded;
-    they count as stopped below ``stall_speed_m_s``.
+    they count as stopped below ``stall_speed_m_s``. Closing fingers whose gap stays ``block_lag_m``
+    wider than the servo's set point are held apart by an object (moving freely they lag it by
+    about kv / kp x their speed): the servo holds with the force limit from then on.
     """
 
     kp_n_per_m: float
@@ -859,6 +861,7 @@ class GripperControlConfig:
     condim: int
     width_tolerance_m: float
     stall_speed_m_s: float
+    block_lag_m: float  # [m] of the gap behind the set point while closing: an object holds the fingers apart
 
     def __post_init__(self):
         _check(10.0 <= self.kp_n_per_m <= 1e5, "kp_n_per_m", f"must be in [10, 1e5] N/m, got {self.kp_n_per_m}")
@@ -872,6 +875,7 @@ class GripperControlConfig:
         _check(self.condim in (1, 3, 4, 6), "condim", f"must be one of 1, 3, 4, 6, got {self.condim}")
         _check(0.0 < self.width_tolerance_m <= 0.01, "width_tolerance_m", f"must be in (0, 0.01] m, got {self.width_tolerance_m}")
         _check(0.0 < self.stall_speed_m_s <= 0.02, "stall_speed_m_s", f"must be in (0, 0.02] m/s, got {self.stall_speed_m_s}")
+        _check(0.0005 <= self.block_lag_m <= 0.02, "block_lag_m", f"must be in [0.0005, 0.02] m, got {self.block_lag_m}")
 
 
 @dataclass(frozen=True)
@@ -1260,7 +1264,7 @@ class ProposalsConfig:
 # --- mission ---
 @dataclass(frozen=True)
 class CarrySpeedConfig:
-    """Fractions (0, 1] of the joint limits while carrying: a gripper squeezes, a suction cup only pulls."""
+    """Fractions (0, 1] of joint limits while carrying, per action: a gripper squeezes, a suction cup only pulls."""
 
     grasp: float
     suction: float
@@ -1280,7 +1284,8 @@ class MissionConfig:
     ik_max_starts: int  # [-] IK starts per pose in the mission's plans (0: planning.ik's): the same decisions on a busy machine
     max_revivals: int  # [-] times a given-up object is taken up again when nothing else is left (budget permitting)
     lift_height: float  # [m] straight lift after the tool engaged
-    carry_speed: "CarrySpeedConfig"  # fractions of the joint limits while holding an object, per action
+    carry_speed: "CarrySpeedConfig"  # fractions of the acceleration and jerk limits while holding an object, per action
+    carry_velocity: "CarrySpeedConfig"  # fractions of the velocity limits while holding an object (the object feels the accelerations, not the cruise)
     carry_max_tilt_deg: float  # [deg] joint paths to the bin keep the tool within this of pointing down (or its tilt after the lift)
     carry_via_x: float  # [m] a straight carry to the bin that passes too near the body goes out along y at least this far forward first
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes

@@ -82,6 +82,8 @@ class PlanRequest:
         retimer: ``toppra`` | ``ruckig`` (default from the config).
         speed: fraction (0, 1] of the arm's velocity, acceleration and jerk limits (lower while
             carrying an object, so the grip holds through the accelerations).
+        velocity: fraction (0, 1] of the velocity limits alone, in place of ``speed`` for them; None:
+            ``speed`` (a carry may cruise faster than it may accelerate).
         seed: randomness of IK restarts and the planner; the same seed gives the same plan.
         max_tilt_rad: a path constraint: the tool z axis stays within this angle [rad] of straight
             down all along a joint path (carrying a held object); None: no constraint.
@@ -99,6 +101,7 @@ class PlanRequest:
     allow: AllowedRegion | None = None
     retimer: str | None = None
     speed: float = 1.0
+    velocity: float | None = None
     seed: int = 0
     max_tilt_rad: float | None = None
 
@@ -124,6 +127,8 @@ class PlanRequest:
             parts.append(f"retimer={self.retimer}")
         if self.speed != 1.0:
             parts.append(f"speed={self.speed:g}")
+        if self.velocity is not None:
+            parts.append(f"velocity={self.velocity:g}")
         parts.append(f"seed={self.seed}")
         if self.max_tilt_rad is not None:
             parts.append(f"max_tilt={np.degrees(self.max_tilt_rad):.0f} deg")
@@ -153,6 +158,8 @@ class PlanRequest:
             out.append(f"approach must be >= 0 m, got {self.approach}")
         if not 0.0 < self.speed <= 1.0:
             out.append(f"speed must be in (0, 1], got {self.speed}")
+        if self.velocity is not None and not 0.0 < self.velocity <= 1.0:
+            out.append(f"velocity must be in (0, 1], got {self.velocity}")
         if self.cloud is not None and np.asarray(self.cloud).ndim != 2:
             out.append("cloud must be an N x 3 array")
         if self.max_tilt_rad is not None and not 0.0 < self.max_tilt_rad <= np.pi:
@@ -222,11 +229,12 @@ class MotionPlanner:
                                            library=SeedLibrary.load_or_build(self.robot, self.cfg, arm))
         return self._ik[arm]
 
-    def retimer(self, arm: Arm, name: str | None = None, speed: float = 1.0):
-        """The retimer ``name`` (default from the config) for ``arm`` at ``speed`` x the limits (kept)."""
-        key = (arm, name or self.cfg.planning.timing.retimer, float(speed))
+    def retimer(self, arm: Arm, name: str | None = None, speed: float = 1.0, velocity: float | None = None):
+        """The retimer ``name`` (default from the config) for ``arm`` at ``speed`` x the limits, the
+        velocity limits at ``velocity`` x when given (kept)."""
+        key = (arm, name or self.cfg.planning.timing.retimer, float(speed), None if velocity is None else float(velocity))
         if key not in self._retimers:
-            self._retimers[key] = make_retimer(self.cfg, self.robot, arm, key[1], speed=key[2])
+            self._retimers[key] = make_retimer(self.cfg, self.robot, arm, key[1], speed=key[2], velocity=key[3])
         return self._retimers[key]
 
     def world(self, cloud: np.ndarray | None, q_capture: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CollisionWorld:
@@ -411,7 +419,7 @@ class MotionPlanner:
     def _time(self, request, waypoints, world, transit, q_start, T_goal):
         """(trajectory, duration) or the reason timing failed; the samples are checked for collision."""
         cfg, robot, arm = self.cfg, self.robot, request.arm
-        retimer = self.retimer(arm, request.retimer, request.speed)
+        retimer = self.retimer(arm, request.retimer, request.speed, request.velocity)
         res = retimer.retime(waypoints)
         if not res.success:
             return res.reason
@@ -419,7 +427,7 @@ class MotionPlanner:
         bad = self._trajectory_collision(request, traj, res.off_polyline, world, transit, q_start, T_goal)
         if bad and retimer.name == "toppra":
             # Rounded corners touched something: time the exact polyline through rest instead.
-            res = self.retimer(arm, "ruckig", request.speed).retime(waypoints)
+            res = self.retimer(arm, "ruckig", request.speed, request.velocity).retime(waypoints)
             if not res.success:
                 return res.reason
             traj = res.trajectory

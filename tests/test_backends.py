@@ -117,10 +117,35 @@ def test_gripper_force_is_limited_to_the_command(cfg, robot_model, home_q):
     assert be.run_until_idle(3.0)
     act = [world.model.actuator(f"servo_{j}").id for j in world.desc.tools["right"].finger_joints]
     assert be.tool("right").gripping
+    be.run_for(be.control_period_s)  # the servo holds from the step it found the fingers held apart
     assert np.all(np.abs(world.data.actuator_force[act]) <= 5.0 + 1e-9)
     assert np.all(np.abs(world.data.actuator_force[act]) > 4.0)  # squeezing at the limit
     with pytest.raises(BackendError, match=r"grip force must be in \(0, 20\] N"):
         be.close_gripper("right", force_n=35.0)
+
+
+def test_the_fingers_hold_as_soon_as_an_object_holds_them_apart(cfg, robot_model, home_q):
+    """Pads closing on a 20 mm box bounce on it by about a millimetre and are never still until the
+    set point reaches closed (0.4 s more); the servo holds once the gap stays ``block_lag_m`` behind
+    the set point: the close takes the finger travel plus a few hundredths of a second."""
+    world = World.build(cfg, [_box("box", (0.02, 0.02, 0.03), GRIP_XY, mass=0.2)])
+    be = MujocoBackend(world, cfg)
+    xyz = np.array([*GRIP_XY, 0.025])
+    be.open_gripper("right", 0.029)
+    be.set_arm("right", solve(robot_model, "right", top_down(*(xyz + [0, 0, 0.10])), home_q))
+    be.run_for(0.3)
+    be.start(line(robot_model, "right", be.q("right"), home_q, xyz, be.control_period_s))
+    assert be.run_until_idle(5.0)
+    t0 = world.data.time
+    be.close_gripper("right")
+    assert be.run_until_idle(3.0)
+    travel_s = (0.029 - 0.020) / (2 * world.desc.tools["right"].finger_velocity)
+    assert world.data.time - t0 < travel_s + 0.12
+    tool = be.tool("right")
+    assert tool.gripping and tool.finger_width_m == pytest.approx(0.020, abs=0.0015)
+    be.run_for(0.05)
+    act = [world.model.actuator(f"servo_{j}").id for j in world.desc.tools["right"].finger_joints]
+    assert np.all(np.abs(world.data.actuator_force[act]) > 0.95 * cfg.robot.gripper_force)
 
 
 # ------------------------------------------------------------------------------------------------

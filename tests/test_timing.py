@@ -74,6 +74,27 @@ def test_config_limit_scales_slow_trajectories_down(robot_model):
     assert np.abs(traj.qdd[:, 0]).max() <= 0.25 * full.acceleration[0] * (1 + 1e-3)
 
 
+@pytest.mark.parametrize("name", ["toppra", "ruckig"])
+def test_a_carry_cruises_at_its_velocity_fraction_and_accelerates_at_its_speed(cfg, robot_model, name):
+    """``velocity`` scales the velocity limits alone, ``speed`` the acceleration (and jerk) limits: a long
+    one-joint move at speed 0.5 reaches the full velocity and is faster than at 0.5 for all of them."""
+    W = np.zeros((2, 7))
+    W[1, 0] = 2.0
+    full = robot_model.limits("right")
+    slow = make_retimer(cfg, robot_model, "right", name, speed=0.5).retime(W)
+    cruise = make_retimer(cfg, robot_model, "right", name, speed=0.5, velocity=1.0)
+    assert cruise.limits.velocity[0] == pytest.approx(full.velocity[0])
+    assert cruise.limits.acceleration[0] == pytest.approx(0.5 * full.acceleration[0])
+    res = cruise.retime(W)
+    assert res.success and slow.success
+    assert np.abs(res.trajectory.qd[:, 0]).max() > 0.9 * full.velocity[0]
+    assert np.abs(res.trajectory.qdd[:, 0]).max() <= 0.5 * full.acceleration[0] * (1 + 1e-3)
+    # v = 3.14, a = 10 over 2 rad: 0.64 + 0.31 s against 1.27 + 0.16 s.
+    assert res.duration_planned < 0.75 * slow.duration_planned
+    with pytest.raises(ValueError, match="velocity must be in"):
+        make_retimer(cfg, robot_model, "right", name, speed=0.5, velocity=1.5)
+
+
 def test_start_equals_goal_is_a_trivial_trajectory(cfg, robot_model):
     q = np.array(cfg.robot.home.right)
     for name in ("toppra", "ruckig"):

@@ -20,15 +20,18 @@ RETIMERS = ("toppra", "ruckig")
 
 
 def make_retimer(cfg: PgsConfig, robot: RobotModel, arm: Arm, name: str | None = None,
-                 speed: float = 1.0) -> ToppraRetimer | RuckigRetimer:
+                 speed: float = 1.0, velocity: float | None = None) -> ToppraRetimer | RuckigRetimer:
     """The retimer ``name`` (default ``cfg.planning.timing.retimer``) for ``arm``, its velocity,
-    acceleration and jerk limits times ``speed`` (in (0, 1]) on top of the config's scales."""
+    acceleration and jerk limits times ``speed`` (in (0, 1]) on top of the config's scales; with
+    ``velocity`` (in (0, 1]) the velocity limits are times that instead (a held object feels the
+    accelerations, not the cruise)."""
     name = name or cfg.planning.timing.retimer
-    if not 0.0 < speed <= 1.0:
-        raise ValueError(f"speed must be in (0, 1], got {speed}")
+    for label, value in (("speed", speed), ("velocity", speed if velocity is None else velocity)):
+        if not 0.0 < value <= 1.0:
+            raise ValueError(f"{label} must be in (0, 1], got {value}")
     limits = ArmLimits.of(robot, arm, cfg.limits)
-    if speed != 1.0:
-        limits = limits.scaled(speed)
+    if speed != 1.0 or (velocity is not None and velocity != speed):
+        limits = limits.scaled(speed, velocity)
     names = robot.joint_names(arm)
     dt = 1.0 / cfg.sim.control_rate_hz
     t = cfg.planning.timing

@@ -28,9 +28,11 @@ class ArmLimits:
         return cls(lim.lower.copy(), lim.upper.copy(), lim.velocity * scales.velocity_scale,
                    lim.acceleration * scales.acceleration_scale, lim.jerk * scales.jerk_scale)
 
-    def scaled(self, factor: float) -> "ArmLimits":
-        """Velocity, acceleration and jerk limits times ``factor`` (positions unchanged)."""
-        return ArmLimits(self.lower, self.upper, self.velocity * factor, self.acceleration * factor, self.jerk * factor)
+    def scaled(self, factor: float, velocity_factor: float | None = None) -> "ArmLimits":
+        """Velocity, acceleration and jerk limits times ``factor``, the velocity limits times
+        ``velocity_factor`` instead when given (positions unchanged)."""
+        v = factor if velocity_factor is None else velocity_factor
+        return ArmLimits(self.lower, self.upper, self.velocity * v, self.acceleration * factor, self.jerk * factor)
 
 
 def limit_violations(traj: Trajectory, limits: ArmLimits, tolerance: float, check_jerk: bool = False) -> list[str]:

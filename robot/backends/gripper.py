@@ -2,9 +2,9 @@
 
 Like the SmartGripper's firmware, :class:`FingerServo` moves the (coupled) fingers toward the
 commanded width at the finger speed, with the servo force capped at the commanded grip force. When
-the fingers stall wider than commanded while closing, something is between them: the servo switches
-to holding (its set point goes past closed, so the force limit sets the squeeze) and the width sensor
-shows the object's width. If the object slips out, the fingers close on nothing and the width drops.
+the fingers stay behind the set point while closing (``control.gripper.block_lag_m``) or stall wider
+than commanded, something is between them: the servo switches to holding (its set point goes past
+closed, so the force limit sets the squeeze) and the width sensor shows the object's width. If the object slips out, the fingers close on nothing and the width drops.
 """
 
 from __future__ import annotations
@@ -37,7 +37,6 @@ class FingerServo:
         self.qadr = np.array([model.jnt_qposadr[j] for j in jids])
         self.dadr = np.array([model.jnt_dofadr[j] for j in jids])
         self.ctrl_lower = float(model.actuator_ctrlrange[self.act[0], 0])
-        self.kp = float(model.actuator_gainprm[self.act[0], 0])
         self.width_rate = 2.0 * tool.finger_velocity  # [m/s] both fingers move
         self.setpoint = self.width  # [m] of the whole gap
         self.target = self.setpoint
@@ -45,6 +44,7 @@ class FingerServo:
         self.closing = False
         self.mode = "idle"  # idle | moving | holding
         self._still_s = 0.0
+        self._lag_s = 0.0
         self._time_left_s = 0.0
         self._apply_force_limit(tool.max_force)
         self._write(self.setpoint)
@@ -81,6 +81,7 @@ class FingerServo:
         self.setpoint = self.width
         self.mode = "moving"
         self._still_s = 0.0
+        self._lag_s = 0.0
         # The fingers settle within their travel time plus a margin; past it the command is over
         # whatever they do (an object wedged between them may keep them jiggling).
         self._time_left_s = abs(self.target - self.width) / self.width_rate + COMMAND_MARGIN_S
@@ -103,19 +104,22 @@ class FingerServo:
         err = self.target - self.setpoint
         self.setpoint = self.target if abs(err) <= step else self.setpoint + np.sign(err) * step
         self._write(self.setpoint)
+        w = self.width
+        # Held apart: the gap stays well behind the set point (free fingers lag it by ~kv / kp x their
+        # speed). Pads on an object may bounce on it and never be still while the set point closes.
+        held_apart = self.closing and w - self.setpoint >= self.cfg.block_lag_m and w > self.target + self.cfg.width_tolerance_m
+        self._lag_s = self._lag_s + dt if held_apart else 0.0
+        if self._lag_s >= STALL_TIME_S:
+            self.mode = "holding"
+            return
         still = abs(self.width_speed) < self.cfg.stall_speed_m_s
         self._still_s = self._still_s + dt if still else 0.0
         self._time_left_s -= dt
         if self._still_s < STALL_TIME_S and self._time_left_s > 0.0:
             return
-        w = self.width
-        # Blocked while closing: the servo already pushes with the force limit, the fingers do not move.
-        blocked = self.closing and (w - self.setpoint) * self.kp >= 0.95 * self.force and w > self.target + self.cfg.width_tolerance_m
-        if self._time_left_s <= 0.0 and not blocked and self.setpoint != self.target:
+        if self._time_left_s <= 0.0 and self.setpoint != self.target:
             self.setpoint = self.target
-        if blocked:
-            self.mode = "holding"
-        elif self.setpoint == self.target:
+        if self.setpoint == self.target:
             # Closing and still short of the target: something is in the way (an object, or friction):
             # push with the force limit. The sensor tells which (an object keeps the fingers apart).
             self.mode = "holding" if self.closing and w > self.target + 0.25 * self.cfg.width_tolerance_m else "idle"
