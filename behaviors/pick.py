@@ -140,8 +140,19 @@ class Engage(ScriptLeaf):
         return Status.SUCCESS
 
 
+def carry_height(m, a, T_world_tcp: np.ndarray) -> float:
+    """[m] TCP height of the carry to the bin for the action ``a`` holding its object with the tool at
+    ``T_world_tcp``: the release height, or higher when the held object's box hangs so far below the
+    tool that it would sweep the bin's walls (a box filled down to the table under a stacked object)."""
+    d = m.cfg.world.dropoff
+    hang = float(T_world_tcp[2, 3]) - a.attached.lowest_z(T_world_tcp)
+    return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + m.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
+
+
 class Lift(ScriptLeaf):
-    """Lift straight up with the object (its own points are no obstacle, its box moves with the tool)."""
+    """Lift straight up with the object (its own points are no obstacle, its box moves with the tool):
+    with ``mission.lift_to_carry_height`` to the carry's height when that line is free (one motion,
+    where a lift, a stop and the carry's climb were three), else ``mission.lift_height``."""
 
     stage = "lift"
 
@@ -152,6 +163,10 @@ class Lift(ScriptLeaf):
         T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         near = AllowedRegion(T[:3, 3], 0.08)
         h = m.cfg.mission.lift_height
+        heights = [h, 0.6 * h]
+        up = carry_height(m, a, T) - float(T[2, 3])  # [m] to the carry's height
+        if m.cfg.mission.lift_to_carry_height and up > h:
+            heights.insert(0, up)
         # Most careful first: the perceived scene and the held object's box; then the object's
         # neighbourhood allowed; then the table only (a short vertical lift rarely hits anything the
         # stale cloud still shows where the object was).
@@ -159,7 +174,7 @@ class Lift(ScriptLeaf):
                  dict(cloud=None, attached=a.attached), dict(cloud=None, attached=None)]
         res = None
         for kw in tries:
-            for height in (h, 0.6 * h):
+            for height in heights:
                 res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
                                          **carry_limits(m, a.kind), seed=m.seed, **kw), "lift")
                 if res.success:
@@ -292,7 +307,7 @@ class Place(ScriptLeaf):
         # the arm stays on its branch): up to the carry height, then across to above the bin, straight
         # or (when the straight line passes too near the robot's body) out along y first at
         # ``mission.carry_via_x`` or farther from the body.
-        z_carry = self._carry_height(T_now)
+        z_carry = carry_height(m, a, T_now)
         lines, ends = self._carry_lines(q, T_now, z_carry, cloud, exclude, limits)
         if lines:
             return script(lines)
@@ -322,15 +337,6 @@ class Place(ScriptLeaf):
             m.backend.open_gripper(arm, min(m.tools[arm].max_opening, width))
 
         return release
-
-    def _carry_height(self, T_now: np.ndarray) -> float:
-        """[m] TCP height of the carry: the release height, or higher when the held object's box hangs
-        so far below the tool that it would sweep the bin's walls (a box filled down to the table
-        under a stacked object)."""
-        m, a = self.mission, self.mission.action
-        d = m.cfg.world.dropoff
-        hang = float(T_now[2, 3]) - a.attached.lowest_z(T_now)
-        return max(d.release_height, d.bin_size[2] + max(hang, 0.0) + m.cfg.planning.collision.padding + CARRY_WALL_CLEARANCE)
 
     def _carry_lines(self, q: np.ndarray, T_now: np.ndarray, z_carry: float, cloud, exclude, limits: dict) -> tuple[list | None, list]:
         """Trajectories along straight tool lines to above the bin (None when no line set is free), and the

@@ -1284,6 +1284,7 @@ class MissionConfig:
     ik_max_starts: int  # [-] IK starts per pose in the mission's plans (0: planning.ik's): the same decisions on a busy machine
     max_revivals: int  # [-] times a given-up object is taken up again when nothing else is left (budget permitting)
     lift_height: float  # [m] straight lift after the tool engaged
+    lift_to_carry_height: bool  # the lift goes straight on up to the carry's height when that line is free
     carry_speed: "CarrySpeedConfig"  # fractions of the acceleration and jerk limits while holding an object, per action
     carry_velocity: "CarrySpeedConfig"  # fractions of the velocity limits while holding an object (the object feels the accelerations, not the cruise)
     carry_max_tilt_deg: float  # [deg] joint paths to the bin keep the tool within this of pointing down (or its tilt after the lift)

@@ -257,6 +257,7 @@ mission:
   ik_max_starts: 32                # [-] IK starts per pose in the mission's plans: ~25 ms on an idle 2-core machine, and the same result on a busy one
   max_revivals: 2                  # times a given-up object is taken up again once nothing else is left (the scene changed around it); once for one given up after failed attempts
   lift_height: 0.10                # [m]
+  lift_to_carry_height: true       # the lift goes on up to the carry's height (the release height, 0.20 m, or higher) when that line is free: one motion, not a lift, a stop and a climb
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the acceleration and jerk limits while holding an object (lift, to the bin)
   carry_velocity: {grasp: 1.0, suction: 1.0} # fractions of the velocity limits then: the held object feels the accelerations (inertia, and the turn's v^2/r), not the cruise; at 0.5 / 0.7 too, 0.3 s more per carry
   carry_max_tilt_deg: 35.0         # [deg] a joint path to the bin keeps the tool within this of pointing down (or of its tilt after the lift): a swing flings a held object

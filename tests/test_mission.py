@@ -39,6 +39,16 @@ def test_kinematic_mission_clears_three_objects_with_the_right_tools(kinematic_r
     assert summary["end_reason"] == "table clear"
 
 
+def test_each_lift_goes_on_up_to_the_carry_height(kinematic_run):
+    """``mission.lift_to_carry_height``: one straight motion from the grasp to the carry's height, so
+    the carry plans no climb of its own (a line under 5 mm is no motion)."""
+    events = read_events(kinematic_run / "mission.jsonl")
+    plans = [e for e in events if e["event"] == "plan" and e["ok"]]
+    lifts = [e for e in plans if e["purpose"] == "lift"]
+    assert len(lifts) >= 3
+    assert not [e for e in plans if e["purpose"] == "place-up"]
+
+
 def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     summary = json.loads((kinematic_run / "summary.json").read_text())
     events = read_events(kinematic_run / "mission.jsonl")
