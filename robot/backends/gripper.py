@@ -106,9 +106,12 @@ class FingerServo:
         self.setpoint = self.target if abs(err) <= step else self.setpoint + np.sign(err) * step
         self._write(self.setpoint)
         w = self.width
-        # Held apart: the gap stays well behind the set point (free fingers lag it by ~kv / kp x their
-        # speed). Pads on an object may bounce on it and never be still while the set point closes.
-        held_apart = self.closing and w - self.setpoint >= self.cfg.block_lag_m and w > self.target + self.cfg.width_tolerance_m
+        # Held apart: each finger stays well behind its set point (free fingers lag it by ~kv / kp x
+        # their speed), so both are on something. Pads on an object may bounce on it and never be
+        # still while the set point closes; one finger pushing an object along is not held apart.
+        lag = self.data.qpos[self.qadr] - self.setpoint / 2.0
+        held_apart = (self.closing and bool(np.all(lag >= self.cfg.block_lag_m / 2.0))
+                      and w > self.target + self.cfg.width_tolerance_m)
         self._lag_s = self._lag_s + dt if held_apart else 0.0
         if self._lag_s >= STALL_TIME_S:
             self.mode = "holding"
