@@ -848,9 +848,9 @@ class GripperControlConfig:
     hold it with that force. Pad contacts: ``friction`` (sliding) [-], ``solref`` [time constant s,
     damping ratio], ``solimp`` [d0, dwidth, width m], ``condim``. The width sensor reads "an object
     between the fingers" when they stopped more than ``width_tolerance_m`` wider than commanded;
-    they count as stopped below ``stall_speed_m_s``. Closing fingers whose gap stays ``block_lag_m``
-    wider than the servo's set point are held apart by an object (moving freely they lag it by
-    about kv / kp x their speed): the servo holds with the force limit from then on.
+    they count as stopped below ``stall_speed_m_s``. Closing fingers that each stay ``block_lag_m`` / 2
+    behind their set point (the gap ``block_lag_m`` behind it) are held apart by an object (moving
+    freely they lag it by about kv / kp x their speed): the servo holds with the force limit from then on.
     """
 
     kp_n_per_m: float
@@ -861,7 +861,7 @@ class GripperControlConfig:
     condim: int
     width_tolerance_m: float
     stall_speed_m_s: float
-    block_lag_m: float  # [m] of the gap behind the set point while closing: an object holds the fingers apart
+    block_lag_m: float  # [m] of the gap behind the set point while closing (half of it per finger): an object holds the fingers apart
 
     def __post_init__(self):
         _check(10.0 <= self.kp_n_per_m <= 1e5, "kp_n_per_m", f"must be in [10, 1e5] N/m, got {self.kp_n_per_m}")

@@ -106,7 +106,7 @@ control:
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002,
             block_lag_m: 0.003}
   # block_lag_m: free fingers lag the set point by kv / kp x 25 mm/s each, 1 mm of the gap; 3 mm behind
-  # it (each pad pressing with 3 N) an object holds them apart. Waiting for them to be still instead
+  # it, each finger 1.5 mm (each pad pressing with 3 N), an object holds them apart. Waiting for them to be still instead
   # took up to 0.3 s longer: pads on a small box bounce by +-1 mm until the set point is closed.
   # Suction seal probe on the rim: 16 rays at 0.9 x the cup radius, all on one non-porous object,
   # within 4 mm of the cup face (the reach of a bellows lip: it stretches to meet the surface, which
