@@ -66,10 +66,12 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
 
 @pytest.fixture(scope="module")
 def overlap_run(tmp_path_factory):
-    """The three-object kinematic mission with ``mission.place_overlap`` on."""
+    """The three-object kinematic mission with ``mission.place_overlap`` on (and the lift stopping at
+    ``mission.lift_height``: with the lift going on up to the carry's height, no selection of the other
+    arm falls within a background carry in this small scene; not traced further)."""
     out = tmp_path_factory.mktemp("overlap")
     cfg = out / "overlap.yaml"
-    cfg.write_text("mission:\n  place_overlap: true\n")
+    cfg.write_text("mission:\n  place_overlap: true\n  lift_to_carry_height: false\n")
     assert main(["clear", "--scene", str(SCENE), "--backend", "kinematic", "--config", str(cfg), "--out", str(out)]) == 0
     return out
 
