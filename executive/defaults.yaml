@@ -106,8 +106,9 @@ control:
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002,
             block_lag_m: 0.003}
   # block_lag_m: free fingers lag the set point by kv / kp x 25 mm/s each, 1 mm of the gap; 3 mm behind
-  # it, each finger 1.5 mm (each pad pressing with 3 N), an object holds them apart. Waiting for them to be still instead
-  # took up to 0.3 s longer: pads on a small box bounce by +-1 mm until the set point is closed.
+  # it, each finger 1.5 mm (each pad pressing with 3 N), an object holds them apart. Waiting for them
+  # to be still instead took up to 0.3 s longer: pads on a small box bounce by +-1 mm until the set
+  # point is closed.
   # Suction seal probe on the rim: 16 rays at 0.9 x the cup radius, all on one non-porous object,
   # within 4 mm of the cup face (the reach of a bellows lip: it stretches to meet the surface, which
   # absorbs the sensor's depth error), planar within 0.5 mm, tilted at most 0.26 rad (15 deg).
@@ -259,7 +260,7 @@ mission:
   lift_height: 0.10                # [m]
   lift_to_carry_height: true       # the lift goes on up to the carry's height (the release height, 0.20 m, or higher) when that line is free: one motion, not a lift, a stop and a climb
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the acceleration and jerk limits while holding an object (lift, to the bin)
-  carry_velocity: {grasp: 1.0, suction: 1.0} # fractions of the velocity limits then: the held object feels the accelerations (inertia, and the turn's v^2/r), not the cruise; at 0.5 / 0.7 too, 0.3 s more per carry
+  carry_velocity: {grasp: 1.0, suction: 1.0} # fractions of the velocity limits then: the held object feels the accelerations (inertia, and the turn's v^2/r), not the cruise (cruising at 0.7 / 0.5 too took 0.3 s more per carry)
   carry_max_tilt_deg: 35.0         # [deg] a joint path to the bin keeps the tool within this of pointing down (or of its tilt after the lift): a swing flings a held object
   carry_via_x: 0.30                # [m] a straight line to the bin that passes too near the body: out along y at x >= this first, then in to the bin
   push_speed: 0.5                  # fraction of the joint limits for push strokes

@@ -232,7 +232,7 @@ class MotionPlanner:
     def retimer(self, arm: Arm, name: str | None = None, speed: float = 1.0, velocity: float | None = None):
         """The retimer ``name`` (default from the config) for ``arm`` at ``speed`` x the limits, the
         velocity limits at ``velocity`` x when given (kept)."""
-        key = (arm, name or self.cfg.planning.timing.retimer, float(speed), None if velocity is None else float(velocity))
+        key = (arm, name or self.cfg.planning.timing.retimer, float(speed), float(speed if velocity is None else velocity))
         if key not in self._retimers:
             self._retimers[key] = make_retimer(self.cfg, self.robot, arm, key[1], speed=key[2], velocity=key[3])
         return self._retimers[key]

@@ -29,9 +29,7 @@ def make_retimer(cfg: PgsConfig, robot: RobotModel, arm: Arm, name: str | None =
     for label, value in (("speed", speed), ("velocity", speed if velocity is None else velocity)):
         if not 0.0 < value <= 1.0:
             raise ValueError(f"{label} must be in (0, 1], got {value}")
-    limits = ArmLimits.of(robot, arm, cfg.limits)
-    if speed != 1.0 or (velocity is not None and velocity != speed):
-        limits = limits.scaled(speed, velocity)
+    limits = ArmLimits.of(robot, arm, cfg.limits).scaled(speed, velocity)
     names = robot.joint_names(arm)
     dt = 1.0 / cfg.sim.control_rate_hz
     t = cfg.planning.timing

@@ -2,7 +2,7 @@
 
 Like the SmartGripper's firmware, :class:`FingerServo` moves the (coupled) fingers toward the
 commanded width at the finger speed, with the servo force capped at the commanded grip force. When
-the fingers stay behind the set point while closing (``control.gripper.block_lag_m``) or stall wider
+both fingers stay behind the set point while closing (``control.gripper.block_lag_m``) or stall wider
 than commanded, something is between them: the servo switches to holding (its set point goes past
 closed, so the force limit sets the squeeze) and the width sensor shows the object's width. If the
 object slips out, the fingers close on nothing and the width drops.
