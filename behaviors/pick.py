@@ -61,11 +61,16 @@ def log_attempt(mission, action, success: bool, **fields) -> None:
     mission.note(attempts=mission.attempts, successes=mission.successes)
 
 
-def carry_limits(m, kind: str) -> dict:
-    """The :class:`PlanRequest` limits of a motion holding an object picked by ``kind`` (grasp |
-    suction): ``mission.carry_speed`` of the acceleration and jerk limits, ``mission.carry_velocity``
-    of the velocity limits."""
-    return {"speed": getattr(m.cfg.mission.carry_speed, kind), "velocity": getattr(m.cfg.mission.carry_velocity, kind)}
+def carry_limits(m, a) -> dict:
+    """The :class:`PlanRequest` limits of a motion holding the object of pick action ``a``:
+    ``mission.carry_speed`` of the acceleration and jerk limits, ``mission.carry_velocity`` of the
+    velocity limits, per ``a.kind``; a grasp whose pads hold the object by less than
+    ``mission.shallow_grip.depth_m`` at most ``mission.shallow_grip``'s fractions."""
+    cfg = m.cfg.mission
+    speed, velocity = getattr(cfg.carry_speed, a.kind), getattr(cfg.carry_velocity, a.kind)
+    if a.kind == "grasp" and a.grip_depth_m < cfg.shallow_grip.depth_m:
+        speed, velocity = min(speed, cfg.shallow_grip.speed), min(velocity, cfg.shallow_grip.velocity)
+    return {"speed": speed, "velocity": velocity}
 
 
 class Approach(ScriptLeaf):
@@ -176,7 +181,7 @@ class Lift(ScriptLeaf):
         for kw in tries:
             for height in heights:
                 res = m.plan(PlanRequest(a.arm, q, stroke=np.array([0.0, 0.0, height]), exclude=a.exclude if kw["cloud"] is not None else None,
-                                         **carry_limits(m, a.kind), seed=m.seed, **kw), "lift")
+                                         **carry_limits(m, a), seed=m.seed, **kw), "lift")
                 if res.success:
                     return Script([Move([res.trajectory], label="lift")])
         return Script(failure=("plan", f"lift: {res.reason}"))
@@ -287,7 +292,7 @@ class Place(ScriptLeaf):
         q = m.q_full()
         cloud = m.perception.capture.cloud
         yaw_now = float(np.arctan2(a.T_world_tcp[1, 0], a.T_world_tcp[0, 0]))
-        limits = carry_limits(m, a.kind)
+        limits = carry_limits(m, a)
         release = self._finger_release(a.arm) if a.kind == "grasp" else (lambda: m.backend.suction_off(a.arm))
         watch = CarryWatch(m, a)
 

@@ -10,6 +10,7 @@ push serves, GiveUp gives the object up.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -60,6 +61,7 @@ class PickAction:
     lifted: str = ""  # the tool sensors' reading after the lift
     engaged_error_m: float = 0.0  # [m] measured TCP vs the planned pose after the approach
     engaged_vacuum: float = 0.0  # [0, 1] the vacuum sensor after engaging (suction)
+    grip_depth_m: float = float("inf")  # [m] (grasp) how far along the approach the pads hold the object (:func:`grip_depth`)
 
 
 @dataclass
@@ -135,6 +137,28 @@ def top_heights(cloud: np.ndarray, segmentation) -> dict[int, float]:
         pts = cloud[segmentation.labels == inst.id]
         out[inst.id] = float(np.percentile(pts @ n - c, 95)) if len(pts) else 0.0
     return out
+
+
+@functools.cache
+def _gripper():
+    from perception.tool_geometry import gripper_geometry
+
+    return gripper_geometry()
+
+
+def grip_depth(points: np.ndarray, T_world_tcp: np.ndarray, opening: float, gripper) -> float:
+    """[m] how far along the approach the pads of a hand at ``T_world_tcp`` opened to ``opening`` [m]
+    hold the object whose cloud ``points`` (world) are given: from the object's nearest point to the
+    palm in the closing region (between the pads, ``gripper``: a ``GripperGeometry``) to the
+    fingertips; the closing depth when the cloud shows the object above the palm face, inf when it
+    shows nothing between the pads."""
+    if len(points) == 0:
+        return float("inf")
+    local = (np.asarray(points, float) - T_world_tcp[:3, 3]) @ T_world_tcp[:3, :3]
+    between = (np.abs(local[:, 0]) <= gripper.pad_half_width) & (np.abs(local[:, 1]) <= opening / 2.0) & (local[:, 2] <= gripper.tip_z)
+    if not np.any(between):
+        return float("inf")
+    return float(gripper.tip_z - max(float(local[between, 2].min()), gripper.palm_z))
 
 
 def held_box(points: np.ndarray, T_world_tcp: np.ndarray, arm: str) -> AttachedObject:
@@ -232,9 +256,11 @@ class SelectPrehensile(JobLeaf):
             near = np.linalg.norm(perc.capture.cloud[:, :2] - T_reached[:2, 3], axis=1) <= cfg.held_radius
             pts = perc.capture.cloud[(perc.segmentation.labels == inst) & near]
             width = float(props.grasps.width[i]) if kind == "grasp" else 0.0
+            depth = grip_depth(pts, T_reached, width, _gripper()) if kind == "grasp" else float("inf")
             obj = tracked.get(inst)
             return PickAction(kind, arm, T_reached, width, score, inst, obj, result.trajectory, held_box(pts, T_reached, arm),
-                              perc.segmentation.labels == inst, after_push=bool(obj is not None and obj.pushes > 0)), tried, inst
+                              perc.segmentation.labels == inst, after_push=bool(obj is not None and obj.pushes > 0),
+                              grip_depth_m=depth), tried, inst
         return None, tried, wanted
 
     def _wanted_without_candidates(self) -> int | None:
@@ -257,8 +283,9 @@ class SelectPrehensile(JobLeaf):
             return Status.FAILURE
         m.action = action
         m.note(action=f"{action.kind} {action.arm} {action.score:.2f}", target=f"instance {action.instance}")
+        extra = {"grip_depth_m": round(action.grip_depth_m, 4)} if np.isfinite(action.grip_depth_m) else {}
         m.log.emit("select", action=action.kind, arm=action.arm, score=round(action.score, 4), candidates=len(tried), tried=tried[:10],
-                   object_instance=action.instance, after_push=action.after_push)
+                   object_instance=action.instance, after_push=action.after_push, **extra)
         self.feedback_message = f"{action.kind} with the {action.arm} arm (score {action.score:.2f})"
         return Status.SUCCESS
 

@@ -1276,6 +1276,24 @@ class CarrySpeedConfig:
 
 
 @dataclass(frozen=True)
+class ShallowGripConfig:
+    """A gentler carry for a grasp whose pads hold the object by less than ``depth_m`` [m] along the
+    approach (a wire clip lying flat, held at the fingertips' edge: it creeps out of the pads under the
+    carry's accelerations): ``speed`` of the acceleration and jerk limits, ``velocity`` of the
+    velocity limits (each at most the carry's own)."""
+
+    depth_m: float
+    speed: float
+    velocity: float
+
+    def __post_init__(self):
+        _check(0.0 <= self.depth_m <= 0.05, "depth_m", f"must be in [0, 0.05] m (0: off), got {self.depth_m}")
+        for name in ("speed", "velocity"):
+            v = getattr(self, name)
+            _check(0.05 <= v <= 1.0, name, f"must be in [0.05, 1] (a fraction of the joint limits), got {v}")
+
+
+@dataclass(frozen=True)
 class MissionConfig:
     """The clearing mission (executive/mission.py and the behavior tree's leaves)."""
 
@@ -1287,6 +1305,7 @@ class MissionConfig:
     lift_to_carry_height: bool  # the lift goes straight on up to the carry's height when that line is free
     carry_speed: "CarrySpeedConfig"  # fractions of the acceleration and jerk limits while holding an object, per action
     carry_velocity: "CarrySpeedConfig"  # fractions of the velocity limits while holding an object (the object feels the accelerations, not the cruise)
+    shallow_grip: "ShallowGripConfig"  # a gentler carry for objects the pads hold by only a few mm
     carry_max_tilt_deg: float  # [deg] joint paths to the bin keep the tool within this of pointing down (or its tilt after the lift)
     carry_via_x: float  # [m] a straight carry to the bin that passes too near the body goes out along y at least this far forward first
     push_speed: float  # fraction (0, 1] of the joint limits for push strokes

@@ -261,6 +261,12 @@ mission:
   lift_to_carry_height: true       # the lift goes on up to the carry's height (the release height, 0.20 m, or higher) when that line is free: one motion, not a lift, a stop and a climb
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the acceleration and jerk limits while holding an object (lift, to the bin)
   carry_velocity: {grasp: 1.0, suction: 1.0} # fractions of the velocity limits then: the held object feels the accelerations (inertia, and the turn's v^2/r), not the cruise (cruising at 0.7 / 0.5 too took 0.3 s more per carry)
+  # A grasp whose pads hold the object by less than depth_m along the approach (the object's part
+  # between the pads, down to the fingertips: a wire clip lying flat, 2-4 mm) carries at these
+  # fractions instead. Such a wire sits at the pads' lower edge and creeps along them under the
+  # carry's accelerations until the edge squeezes it out (forty 14-object seeds at 975225a: 15 of 25
+  # clip grasps dropped on the way; with this rule 6 of 35 shallow grasps failed).
+  shallow_grip: {depth_m: 0.006, speed: 0.25, velocity: 0.25}
   carry_max_tilt_deg: 35.0         # [deg] a joint path to the bin keeps the tool within this of pointing down (or of its tilt after the lift): a swing flings a held object
   carry_via_x: 0.30                # [m] a straight line to the bin that passes too near the body: out along y at x >= this first, then in to the bin
   push_speed: 0.5                  # fraction of the joint limits for push strokes

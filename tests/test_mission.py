@@ -49,6 +49,59 @@ def test_each_lift_goes_on_up_to_the_carry_height(kinematic_run):
     assert not [e for e in plans if e["purpose"] == "place-up"]
 
 
+def _top_down_hand(tip_height_m: float, gripper) -> np.ndarray:
+    """T_world_tcp of a hand pointing straight down whose fingertips are ``tip_height_m`` over the table."""
+    T = np.eye(4)
+    T[:3, :3] = np.diag([1.0, -1.0, -1.0])
+    T[2, 3] = tip_height_m + gripper.tip_z
+    return T
+
+
+def test_grip_depth_is_the_objects_part_between_the_pads():
+    from behaviors.select import _gripper, grip_depth
+
+    g = _gripper()
+    T = _top_down_hand(0.001, g)
+    # A wire clip 3 mm high lying flat, its two wires 18 mm apart across the closing axis: 2 mm in the pads.
+    clip = np.array([[x, y, 0.003] for x in np.linspace(-0.03, 0.03, 13) for y in (-0.009, 0.009)])
+    assert grip_depth(clip, T, 0.02, g) == pytest.approx(0.002, abs=1e-9)
+    # A 60 mm tall box 30 mm wide: its top is above the palm face, so the pads hold it all along.
+    box = np.array([[x, y, 0.06] for x in np.linspace(-0.02, 0.02, 5) for y in np.linspace(-0.015, 0.015, 5)])
+    assert grip_depth(box, T, 0.034, g) == pytest.approx(g.closing_depth)
+    # Points outside the closing region (beyond the pads' width, or outside the opening) are not held.
+    beside = clip + np.array([0.0, 0.03, 0.0])
+    assert grip_depth(beside, T, 0.02, g) == float("inf")
+    assert grip_depth(np.zeros((0, 3)), T, 0.02, g) == float("inf")
+    # Tilted by 30 deg about the closing axis, the same part of the hand holds the same points.
+    c, s = np.cos(np.radians(30)), np.sin(np.radians(30))
+    R = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    Tt = T.copy()
+    Tt[:3, :3] = R @ T[:3, :3]
+    pts_local = (clip - T[:3, 3]) @ T[:3, :3]
+    assert grip_depth(Tt[:3, 3] + pts_local @ Tt[:3, :3].T, Tt, 0.02, g) == pytest.approx(0.002, abs=1e-9)
+
+
+def test_a_shallow_grip_carries_gently_and_a_deep_one_at_the_carry_speed():
+    from types import SimpleNamespace
+
+    from behaviors.pick import carry_limits
+    from executive.config import load_config
+
+    cfg = load_config()
+    m = SimpleNamespace(cfg=cfg)
+    c = cfg.mission
+    shallow = SimpleNamespace(kind="grasp", grip_depth_m=0.5 * c.shallow_grip.depth_m)
+    deep = SimpleNamespace(kind="grasp", grip_depth_m=2.0 * c.shallow_grip.depth_m)
+    suction = SimpleNamespace(kind="suction", grip_depth_m=float("inf"))
+    assert carry_limits(m, deep) == {"speed": c.carry_speed.grasp, "velocity": c.carry_velocity.grasp}
+    assert carry_limits(m, shallow) == {"speed": min(c.carry_speed.grasp, c.shallow_grip.speed),
+                                        "velocity": min(c.carry_velocity.grasp, c.shallow_grip.velocity)}
+    assert carry_limits(m, shallow)["speed"] < carry_limits(m, deep)["speed"]
+    assert carry_limits(m, suction) == {"speed": c.carry_speed.suction, "velocity": c.carry_velocity.suction}
+    off = load_config(overrides={"mission": {"shallow_grip": {"depth_m": 0.0}}})
+    assert carry_limits(SimpleNamespace(cfg=off), shallow) == carry_limits(m, deep)
+
+
 def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     summary = json.loads((kinematic_run / "summary.json").read_text())
     events = read_events(kinematic_run / "mission.jsonl")
