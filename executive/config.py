@@ -819,7 +819,10 @@ class TrackingConfig:
     slower than ``settle_speed_rad_s``; if that takes longer than ``settle_timeout_s`` it fails
     (blocked). A joint error above ``collision_error_rad`` at any time stops the arm (ABB's motion
     supervision: something is in the way); a stopped arm backs off along its path by ``backoff_s``
-    of the path's time, so nothing stays pressed.
+    of the path's time, so nothing stays pressed. While the tool holds an object (the sensors: fingers
+    held apart, or a seal) that error is ``holding_tune`` x ``collision_error_rad``: the held load is
+    not in the servos' feed-forward, so the wrist lags more (as ABB's supervision is tuned up, or told
+    the load, for a gripped piece).
     """
 
     start_tolerance_rad: float
@@ -828,6 +831,7 @@ class TrackingConfig:
     settle_timeout_s: float
     collision_error_rad: float
     backoff_s: float
+    holding_tune: float  # [-] collision_error_rad x this while the tool holds an object (its load is not in the servos' feed-forward)
 
     def __post_init__(self):
         _check(0.0 < self.start_tolerance_rad <= 0.5, "start_tolerance_rad", f"must be in (0, 0.5] rad, got {self.start_tolerance_rad}")
@@ -837,6 +841,7 @@ class TrackingConfig:
         _check(self.settle_tolerance_rad < self.collision_error_rad <= 1.0, "collision_error_rad",
                f"must be above settle_tolerance_rad and at most 1 rad, got {self.collision_error_rad}")
         _check(0.0 <= self.backoff_s <= 2.0, "backoff_s", f"must be in [0, 2] s, got {self.backoff_s}")
+        _check(1.0 <= self.holding_tune <= 10.0, "holding_tune", f"must be in [1, 10] (a factor on collision_error_rad), got {self.holding_tune}")
 
 
 @dataclass(frozen=True)

@@ -99,8 +99,12 @@ control:
   # and below 0.02 rad/s after the last sample (at most 0.5 s later, else blocked); a joint error
   # above 5 mrad (the servos track within ~0.05 mrad; a light brush past a neighbour stays below) means something is in the way: the arm stops
   # and backs off along its path by 0.15 s of it.
+  # While the tool holds an object the threshold is holding_tune x 5 mrad: the held load is not in the
+  # feed-forward. Sixteen seeds at a55327a, contacts logged where supervision stopped a lift or a carry
+  # to the bin: 6 of 7 had nothing touching but the held object and the tool (the wrist lagging 5.1-8.9
+  # mrad as the lift set off, or braking into the bin), 1 a held bottle against the robot's body.
   tracking: {start_tolerance_rad: 0.02, settle_tolerance_rad: 0.001, settle_speed_rad_s: 0.02,
-             settle_timeout_s: 0.5, collision_error_rad: 0.005, backoff_s: 0.15}
+             settle_timeout_s: 0.5, collision_error_rad: 0.005, backoff_s: 0.15, holding_tune: 2.0}
   # Coupled fingers, force-limited position servos; pad contacts (stiff, elliptic cones are on).
   gripper: {kp_n_per_m: 2000.0, kv_ns_per_m: 40.0, friction: 0.8, solref: [0.004, 1.0],
             solimp: [0.95, 0.99, 0.001], condim: 4, width_tolerance_m: 0.002, stall_speed_m_s: 0.002,

@@ -94,6 +94,7 @@ def test_gripper_grasps_a_30mm_cube_and_lifts_it_10cm(pick, backend):
     assert p.rise("cube") == pytest.approx(0.10, abs=0.003)  # ground truth: it came along
     assert p.backend.held_object("right") == "cube"
     assert all(w.number == 0 for w in p.world.data.warning)  # the sim stepped cleanly
+    assert p.backend._holding("right")  # motion supervision is tuned up for the held load (holding_tune)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -107,6 +108,32 @@ def test_gripper_does_not_grasp_an_80mm_wide_box(pick, backend):
     if backend == "mujoco":  # the fingers landed on the box: motion supervision stopped the arm
         assert p.descent.phase is MotionPhase.FAILED and "blocked" in p.descent.reason
         assert p.descent.blocked  # supervision says so, not only its reason
+
+
+def test_supervision_stops_at_the_collision_error_scaled_by_the_tune(cfg):
+    """``MotionFollower.update(..., tune)``: the joint error that stops the arm is collision_error_rad x
+    tune (``control.tracking.holding_tune`` while the tool holds an object)."""
+    from planning.trajectory import Trajectory
+    from robot.backends.motion import ArmLimits, MotionFollower
+
+    n, tol = 7, cfg.control.tracking
+    limits = ArmLimits(np.full(n, -3.0), np.full(n, 3.0), np.full(n, 1.0), np.full(n, 5.0), np.full(n, 50.0))
+    t = np.arange(0.0, 1.0 + 1e-9, 0.004)
+    q = np.zeros((len(t), n))
+    traj = Trajectory("left", tuple(f"j{i}" for i in range(n)), 0.004, t, q, np.zeros_like(q), np.zeros_like(q))
+    lag = np.zeros(n)
+    lag[5] = 1.4 * tol.collision_error_rad  # a wrist lagging 1.4x the threshold, as under an unmodelled load
+
+    def follow(tune: float, error: np.ndarray) -> MotionFollower:
+        f = MotionFollower("left", traj.joint_names, np.zeros(n), limits, tol)
+        f.start(traj, 0.0, np.zeros(n))
+        f.update(0.1, error, np.zeros(n), 0.0, tune)
+        return f
+
+    assert follow(1.0, lag).phase is MotionPhase.FAILED and follow(1.0, lag).status(0.1).blocked
+    assert follow(tol.holding_tune, lag).phase is MotionPhase.RUNNING
+    held = follow(tol.holding_tune, lag * tol.holding_tune)  # 1.4x the raised threshold: something is in the way
+    assert held.phase is MotionPhase.FAILED and held.status(0.1).blocked
 
 
 def test_gripper_force_is_limited_to_the_command(cfg, robot_model, home_q):

@@ -189,7 +189,8 @@ class ArmBackend(ABC):
             for arm, f in self._followers.items():
                 if f.busy:
                     q_ref = f.reference(t)[0]
-                    f.update(t, self.q(arm), self.qd(arm), self._tcp_error(arm, q_ref))
+                    tune = self.cfg.control.tracking.holding_tune if self._holding(arm) else 1.0
+                    f.update(t, self.q(arm), self.qd(arm), self._tcp_error(arm, q_ref), tune)
             for cb in list(self._callbacks):
                 cb(self)
         return self.time_s
@@ -245,6 +246,11 @@ class ArmBackend(ABC):
         """The object the tool holds — simulator ground truth, for scoring and logs only."""
 
     # ------------------------------------------------------------------ internals
+    def _holding(self, arm: str) -> bool:
+        """Whether ``arm``'s tool sensors say it holds something (fingers held apart, or a seal)."""
+        t = self.tool(arm)
+        return bool(t.gripping or t.sealed)
+
     @abstractmethod
     def _step_period(self) -> None:
         """Advance the world by one control period."""

@@ -173,8 +173,10 @@ class MotionFollower:
         return self._ref.sample(t_rel)
 
     # ------------------------------------------------------------------ supervision
-    def update(self, t: float, q: np.ndarray, qd: np.ndarray, tcp_error_m: float) -> None:
-        """Feed the measured state at time ``t``; advances the phase."""
+    def update(self, t: float, q: np.ndarray, qd: np.ndarray, tcp_error_m: float, tune: float = 1.0) -> None:
+        """Feed the measured state at time ``t``; advances the phase. ``tune`` scales the joint error that
+        stops the arm (``collision_error_rad``; ABB's motion-supervision tune value): above 1 while
+        the tool holds an object whose load the servos' feed-forward does not know."""
         if self._phase not in (MotionPhase.RUNNING, MotionPhase.SETTLING, MotionPhase.STOPPING):
             return
         q_ref, _, _ = self.reference(t)
@@ -182,9 +184,9 @@ class MotionFollower:
         self._max_joint_err = max(self._max_joint_err, err)
         self._tcp_err = tcp_error_m
         self._max_tcp_err = max(self._max_tcp_err, tcp_error_m)
-        if err > self.tol.collision_error_rad:
-            self._fail(t, q, q_ref, f"blocked: joint error {err:.3f} rad exceeded {self.tol.collision_error_rad} rad (collision?)",
-                       blocked=True)
+        limit = self.tol.collision_error_rad * tune
+        if err > limit:
+            self._fail(t, q, q_ref, f"blocked: joint error {err:.3f} rad exceeded {limit:.3g} rad (collision?)", blocked=True)
             return
         if t < self._t_end_ref - 1e-12:
             return
