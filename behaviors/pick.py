@@ -169,9 +169,10 @@ class Lift(ScriptLeaf):
         near = AllowedRegion(T[:3, 3], 0.08)
         h = m.cfg.mission.lift_height
         heights = [h, 0.6 * h]
-        up = carry_height(m, a, T) - float(T[2, 3])  # [m] to the carry's height
-        if m.cfg.mission.lift_to_carry_height and up > h:
-            heights.insert(0, up)
+        if m.cfg.mission.lift_to_carry_height:
+            up = carry_height(m, a, T) - float(T[2, 3])  # [m] to the carry's height
+            if up > h:
+                heights.insert(0, up)
         # Most careful first: the perceived scene and the held object's box; then the object's
         # neighbourhood allowed; then the table only (a short vertical lift rarely hits anything the
         # stale cloud still shows where the object was).

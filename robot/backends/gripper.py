@@ -65,9 +65,14 @@ class FingerServo:
     def busy(self) -> bool:
         return self.mode == "moving"
 
+    @property
+    def gripping(self) -> bool:
+        """The width sensor's verdict: closed on something (stopped wider than commanded)."""
+        return self.closing and self.mode != "moving" and self.width > self.target + self.cfg.width_tolerance_m
+
     def state(self) -> ToolState:
         w = self.width
-        gripping = self.closing and self.mode != "moving" and w > self.target + self.cfg.width_tolerance_m
+        gripping = self.gripping
         detail = (f"holding {w * 1000:.1f} mm wide" if gripping else
                   f"moving to {self.target * 1000:.1f} mm" if self.busy else f"at {w * 1000:.1f} mm")
         return ToolState("gripper", busy=self.busy, finger_width_m=w, commanded_width_m=self.target,

@@ -98,6 +98,14 @@ class MujocoBackend(ArmBackend):
         return ToolState("suction", busy=s.pending, suction_on=s.on, vacuum=r.vacuum if s.on else 0.0, sealed=sealed,
                          detail=("sealed on the surface" if sealed else r.reason) if s.on else "suction off")
 
+    def _holding(self, arm: str) -> bool:
+        """:meth:`ArmBackend._holding` from the sensors' state, without building a ``ToolState`` (it is
+        read every control period)."""
+        if self.tool_spec(arm).kind == "gripper":
+            return self._fingers[arm].gripping
+        s = self._suction[arm]
+        return bool(s.on and s.reading.sealed)
+
     # ------------------------------------------------------------------ ground truth
     def held_object(self, arm: str) -> str | None:
         spec = self.tool_spec(arm)
