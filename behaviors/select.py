@@ -252,6 +252,10 @@ class SelectPrehensile(JobLeaf):
                 if result.stage == "ik" and result.status.value in ("no_ik", "out_of_reach"):
                     m.out_of_reach.append((arm, np.array(T)))
                 continue
+            why = lift_blocked(m, arm, m.robot.compose({arm: result.trajectory.q[-1]}, q_plan)) if cfg.lift_check else ""
+            if why:
+                tried[-1].update(ok=False, stage="lift", reason=why)
+                continue
             T_reached = result.T_world_tcp
             near = np.linalg.norm(perc.capture.cloud[:, :2] - T_reached[:2, 3], axis=1) <= cfg.held_radius
             pts = perc.capture.cloud[(perc.segmentation.labels == inst) & near]
@@ -288,6 +292,16 @@ class SelectPrehensile(JobLeaf):
                    object_instance=action.instance, after_push=action.after_push, **extra)
         self.feedback_message = f"{action.kind} with the {action.arm} arm (score {action.score:.2f})"
         return Status.SUCCESS
+
+
+def lift_blocked(m, arm: str, q_full: np.ndarray) -> str:
+    """Why ``arm`` could not lift straight up from ``q_full`` (full configuration [rad], the tool at a
+    candidate's pose), '' when it can: the shortest lift the Lift leaf tries (0.6 x
+    ``mission.lift_height``) planned against the robot, the table and the bins alone. Neither the held
+    object nor the scene is in it (the Lift leaf has fallbacks for both); what it finds is the arm
+    itself: IK that cannot follow the line near the arm's reach, or a line that runs it into its body."""
+    res = m.plan(PlanRequest(arm, q_full, stroke=np.array([0.0, 0.0, 0.6 * m.cfg.mission.lift_height]), seed=m.seed), "lift-check")
+    return "" if res.success else f"lift: {res.reason}"
 
 
 def props_instance(props, candidate) -> int:

@@ -1308,6 +1308,7 @@ class MissionConfig:
     max_revivals: int  # [-] times a given-up object is taken up again when nothing else is left (budget permitting)
     lift_height: float  # [m] straight lift after the tool engaged
     lift_to_carry_height: bool  # the lift goes straight on up to the carry's height when that line is free
+    lift_check: bool  # selection keeps a candidate only when the arm can lift straight up from its pose (IK along the line, the robot and the table)
     carry_speed: "CarrySpeedConfig"  # fractions of the acceleration and jerk limits while holding an object, per action
     carry_velocity: "CarrySpeedConfig"  # fractions of the velocity limits while holding an object (the object feels the accelerations, not the cruise)
     shallow_grip: "ShallowGripConfig"  # a gentler carry for objects the pads hold by only a few mm

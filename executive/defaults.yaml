@@ -263,6 +263,11 @@ mission:
   max_revivals: 2                  # times a given-up object is taken up again once nothing else is left (the scene changed around it); once for one given up after failed attempts
   lift_height: 0.10                # [m]
   lift_to_carry_height: true       # the lift goes on up to the carry's height (the release height, 0.20 m, or higher) when that line is free: one motion, not a lift, a stop and a climb
+  # Selection plans the shortest lift (0.6 x lift_height, the robot, the table and the bins only) from
+  # each candidate's planned pose and passes over one the arm cannot lift from (IK cannot follow the
+  # line near its reach, or the line runs the arm into itself). Forty seeds at 2485f0d: 8 of 60 failed
+  # attempts were such lifts, found only once the tool had engaged.
+  lift_check: true
   carry_speed: {grasp: 0.7, suction: 0.5}   # fractions of the acceleration and jerk limits while holding an object (lift, to the bin)
   carry_velocity: {grasp: 1.0, suction: 1.0} # fractions of the velocity limits then: the held object feels the accelerations (inertia, and the turn's v^2/r), not the cruise (cruising at 0.7 / 0.5 too took 0.3 s more per carry)
   # A grasp whose pads hold the object by less than depth_m along the approach (the object's part

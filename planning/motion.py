@@ -61,6 +61,8 @@ class PlanStatus(enum.Enum):
 
 #: [s] wall-time ceiling of a stroke's line IK
 STROKE_TIME_BUDGET_S = 0.5
+#: collision worlds kept (each holds one cloud's octree)
+WORLD_CACHE_SIZE = 3
 
 
 @dataclass(frozen=True)
@@ -218,7 +220,7 @@ class MotionPlanner:
         self.cfg = cfg
         self.robot = robot or RobotModel(description_from_config(cfg))
         self._ik: dict[str, RestartingIK] = {}
-        self._world: tuple[str, CollisionWorld] | None = None
+        self._worlds: dict[str, CollisionWorld] = {}  # the latest few, newest last
         self._data = self.robot.model.createData()
         self._retimers: dict[tuple[str, str], object] = {}
 
@@ -238,11 +240,16 @@ class MotionPlanner:
         return self._retimers[key]
 
     def world(self, cloud: np.ndarray | None, q_capture: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CollisionWorld:
-        """The collision world of a cloud (cached for the last cloud)."""
+        """The collision world of a cloud (the latest :data:`WORLD_CACHE_SIZE` are kept: a selection
+        alternates between the scene and the empty table)."""
         key = _cloud_key(cloud, q_capture, exclude)
-        if self._world is None or self._world[0] != key:
-            self._world = (key, CollisionWorld(self.robot, self.cfg, cloud, q_capture=q_capture, exclude=exclude))
-        return self._world[1]
+        world = self._worlds.pop(key, None)
+        if world is None:
+            world = CollisionWorld(self.robot, self.cfg, cloud, q_capture=q_capture, exclude=exclude)
+            while len(self._worlds) >= WORLD_CACHE_SIZE:
+                self._worlds.pop(next(iter(self._worlds)))
+        self._worlds[key] = world
+        return world
 
     # ------------------------------------------------------------------ the pipeline
     def plan(self, request: PlanRequest) -> PlanResult:

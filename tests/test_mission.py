@@ -746,3 +746,43 @@ def test_motions_beside_a_carry_in_the_background_wait_unless_they_keep_clear():
         m._advance_background()
     assert not m.backend.motion("right").busy
     m.close()
+
+
+def test_selection_passes_over_a_pose_the_arm_cannot_lift_from():
+    """``behaviors.select.lift_blocked``: from a right-arm configuration near the end of its reach (the
+    tool 28 mm over the table, tilted 23 deg) IK cannot follow the straight lift, so selection passes
+    the candidate over; from an ordinary one the check plans the lift, the tool 0.6 x
+    ``mission.lift_height`` higher with its orientation kept."""
+    from behaviors.select import lift_blocked
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, frame, idx = "right", m.robot.tcp_frame("right"), m.robot.q_indices("right")
+    q = m.q_full()
+    q[idx] = [2.191, -1.313, -0.52, -1.771, -0.06, -0.395, 0.138]
+    assert lift_blocked(m, arm, q).startswith("lift: stroke: IK lost the line")
+    q[idx] = [2.096, -2.013, -1.201, -0.225, -2.722, 0.581, -1.307]
+    assert lift_blocked(m, arm, q) == ""
+    res = m.planner.plan(PlanRequest(arm, q, stroke=np.array([0.0, 0.0, 0.6 * cfg.mission.lift_height])))
+    T0 = m.robot.fk(q, frame)
+    q[idx] = res.trajectory.q[-1]
+    T1 = m.robot.fk(q, frame)
+    np.testing.assert_allclose(T1[:3, 3] - T0[:3, 3], [0.0, 0.0, 0.6 * cfg.mission.lift_height], atol=1e-3)
+    np.testing.assert_allclose(T1[:3, :3], T0[:3, :3], atol=1e-2)
+    m.close()
+
+
+def test_every_selected_pick_was_checked_for_its_lift(kinematic_run):
+    """Each prehensile selection of the kinematic mission chose a candidate whose lift it had planned
+    (an ok ``lift-check`` of that arm right after the candidate's approach plan)."""
+    events = read_events(kinematic_run / "mission.jsonl")
+    picks = [i for i, e in enumerate(events) if e["event"] == "select" and e["action"] in ("grasp", "suction")]
+    assert picks
+    for i in picks:
+        plans = [e for e in events[:i] if e["event"] == "plan" and e["t_sim"] == events[i]["t_sim"]]
+        assert plans[-1]["purpose"] == "lift-check" and plans[-1]["ok"] and plans[-1]["arm"] == events[i]["arm"]
+        assert plans[-2]["purpose"].endswith("-approach") and plans[-2]["ok"]
