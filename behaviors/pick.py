@@ -15,7 +15,7 @@ import numpy as np
 from py_trees.common import Status
 
 from behaviors.base import Background, Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
-from behaviors.select import preopen_width, tool_over_bin
+from behaviors.select import SHORT_LIFT_FRACTION, preopen_width, tool_over_bin
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
 from robot.backends.outcome import read_pick
@@ -168,7 +168,7 @@ class Lift(ScriptLeaf):
         T = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         near = AllowedRegion(T[:3, 3], 0.08)
         h = m.cfg.mission.lift_height
-        heights = [h, 0.6 * h]
+        heights = [h, SHORT_LIFT_FRACTION * h]
         if m.cfg.mission.lift_to_carry_height:
             up = carry_height(m, a, T) - float(T[2, 3])  # [m] to the carry's height
             if up > h:

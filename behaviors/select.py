@@ -38,6 +38,10 @@ def preopen_width(mission, arm: str, width: float) -> float:
     return min(mission.tools[arm].max_opening, width + mission.cfg.mission.gripper_preopen_margin)
 
 
+#: the Lift leaf's shortest lift, as a fraction of ``mission.lift_height`` (also what selection checks)
+SHORT_LIFT_FRACTION = 0.6
+
+
 @dataclass
 class PickAction:
     """A planned grasp or suction: ``kind`` grasp|suction by ``arm`` at ``T_world_tcp`` (the pose the
@@ -296,11 +300,13 @@ class SelectPrehensile(JobLeaf):
 
 def lift_blocked(m, arm: str, q_full: np.ndarray) -> str:
     """Why ``arm`` could not lift straight up from ``q_full`` (full configuration [rad], the tool at a
-    candidate's pose), '' when it can: the shortest lift the Lift leaf tries (0.6 x
-    ``mission.lift_height``) planned against the robot, the table and the bins alone. Neither the held
-    object nor the scene is in it (the Lift leaf has fallbacks for both); what it finds is the arm
-    itself: IK that cannot follow the line near the arm's reach, or a line that runs it into its body."""
-    res = m.plan(PlanRequest(arm, q_full, stroke=np.array([0.0, 0.0, 0.6 * m.cfg.mission.lift_height]), seed=m.seed), "lift-check")
+    candidate's pose), '' when it can: the shortest lift the Lift leaf tries
+    (:data:`SHORT_LIFT_FRACTION` x ``mission.lift_height``) planned against the robot, the table and
+    the bins alone. Neither the held object nor the scene is in it (the Lift leaf has fallbacks for
+    both); what it finds is the arm itself: IK that cannot follow the line near the arm's reach, or a
+    line that runs it into its body."""
+    up = SHORT_LIFT_FRACTION * m.cfg.mission.lift_height
+    res = m.plan(PlanRequest(arm, q_full, stroke=np.array([0.0, 0.0, up]), seed=m.seed), "lift-check")
     return "" if res.success else f"lift: {res.reason}"
 
 

@@ -242,7 +242,8 @@ class MotionPlanner:
     def world(self, cloud: np.ndarray | None, q_capture: np.ndarray | None = None, exclude: np.ndarray | None = None) -> CollisionWorld:
         """The collision world of a cloud (the latest :data:`WORLD_CACHE_SIZE` are kept: a selection
         alternates between the scene and the empty table)."""
-        key = _cloud_key(cloud, q_capture, exclude)
+        # Without a cloud neither the capture pose nor the exclusions change the world: one empty world.
+        key = _cloud_key(cloud, q_capture, exclude) if cloud is not None else "empty"
         world = self._worlds.pop(key, None)
         if world is None:
             world = CollisionWorld(self.robot, self.cfg, cloud, q_capture=q_capture, exclude=exclude)
