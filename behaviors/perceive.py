@@ -120,7 +120,7 @@ class Retract(ScriptLeaf):
         T = m.robot.fk(q, m.robot.tcp_frame(arm))
         T_up = T.copy()
         T_up[2, 3] += ESCAPE_RISE
-        up = m.planner.ik_solver(arm).solve(T_up, q, np.random.default_rng(m.seed), time_budget_s=0.05)
+        up = m.planner.ik_solver(arm).solve(T_up, q, np.random.default_rng(m.seed))
         if up.success:
             goals.append(np.asarray(up.q, float))
         best = None  # (tool height [m], arm joints)

@@ -228,15 +228,19 @@ class PlannerConfig:
     """OMPL joint-space planning of one arm (``planning.planner``)."""
 
     name: PlannerName
-    time_budget_s: float  # [s] for finding a path
-    simplify_time_s: float  # [s] for shortening it
+    max_iterations: int  # [-] planner iterations for finding a path: the budget that decides, the same on any machine
+    time_budget_s: float  # [s] wall-time ceiling for finding a path (a safety net: binds only far below the iterations' pace)
+    simplify_rounds: int  # [-] shortcut rounds for shortening it (fewer when a round changes nothing)
+    simplify_time_s: float  # [s] wall-time ceiling for shortening it (a safety net, as time_budget_s)
     resolution: float  # [rad] motion-validation step in joint space (max-norm)
     range: float  # [rad] planner extension length (0: OMPL's default)
     direct_first: bool  # try the straight joint-space segment before calling OMPL
 
     def __post_init__(self):
-        _check(0.001 <= self.time_budget_s <= 60.0, "time_budget_s", f"must be in [0.001, 60] s, got {self.time_budget_s}")
-        _check(0.0 <= self.simplify_time_s <= 10.0, "simplify_time_s", f"must be in [0, 10] s, got {self.simplify_time_s}")
+        _check(1 <= self.max_iterations <= 10_000_000, "max_iterations", f"must be in [1, 1e7], got {self.max_iterations}")
+        _check(0.001 <= self.time_budget_s <= 600.0, "time_budget_s", f"must be in [0.001, 600] s, got {self.time_budget_s}")
+        _check(0 <= self.simplify_rounds <= 1000, "simplify_rounds", f"must be in [0, 1000], got {self.simplify_rounds}")
+        _check(0.0 <= self.simplify_time_s <= 60.0, "simplify_time_s", f"must be in [0, 60] s, got {self.simplify_time_s}")
         _check(0.001 <= self.resolution <= 0.2, "resolution", f"must be in [0.001, 0.2] rad, got {self.resolution}")
         _check(0.0 <= self.range <= 10.0, "range", f"must be in [0, 10] rad, got {self.range}")
 

@@ -51,8 +51,11 @@ planning:
     max_starts: 0                  # starts per pose (0: as many as time_budget_ms allows)
   planner:
     name: RRTConnect
-    time_budget_s: 1.0             # [s] to find a path
-    simplify_time_s: 0.05          # [s] to shorten it (the same seed gives the same path unless this runs out)
+    max_iterations: 20000          # planner iterations to find a path (~1 s on a 2-core machine; a path takes 1-1000): the budget
+                                   # that decides, so a seed gives the same path on an idle, a busy or a slower machine
+    time_budget_s: 10.0            # [s] wall-time ceiling to find a path: a safety net only
+    simplify_rounds: 8             # shortcut rounds to shorten it (stops early when a round changes nothing)
+    simplify_time_s: 1.0           # [s] wall-time ceiling to shorten it (a safety net: ~5 ms typical, 60 ms seen)
     resolution: 0.02               # [rad] motion-validation step (max over joints)
     range: 0.0                     # [rad] extension length (0: OMPL's default)
     direct_first: true             # try the straight joint-space segment before OMPL

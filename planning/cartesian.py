@@ -4,7 +4,8 @@
 two tool poses (orientation interpolated), solves each by a local IK descent seeded with the previous
 solution, halves a step whose joint motion strays from the line or exceeds ``max_joint_step``, and
 fails when even a half-millimetre step does not converge or jumps (the arm would leave the line,
-e.g. through a branch switch).
+e.g. through a branch switch). Its budget is a count of local descents (``LINE_TRACKS_PER_STEP`` per
+waypoint), so a line succeeds or fails alike on an idle or a busy machine.
 :func:`check_line` then tests the joint segments between waypoints for collision, with the checker
 that applies at each distance along the line (e.g. the target's neighbourhood allowed near the end).
 """
@@ -26,6 +27,10 @@ from robot.transforms import rotation_angle
 LINE_TOLERANCE = 0.002
 #: Smallest step [m] a line is split into before the IK counts as lost.
 MIN_STEP = 0.0005
+#: Local IK descents a line may spend per waypoint of its nominal spacing (a line takes 1.0-2.5; each
+#: halved step costs one more), plus ``LINE_TRACKS_EXTRA`` for short lines.
+LINE_TRACKS_PER_STEP = 8
+LINE_TRACKS_EXTRA = 16
 
 
 @dataclass(frozen=True)
@@ -37,7 +42,8 @@ class LineResult:
     distances: np.ndarray | None = field(repr=False)
     reason: str = ""
     length: float = 0.0  # [m]
-    time_s: float = 0.0
+    time_s: float = 0.0  # [s] wall time
+    tracks: int = 0  # local IK descents spent
 
 
 def _pose_at(T_start: np.ndarray, T_end: np.ndarray, s: float, slerp) -> np.ndarray:
@@ -49,13 +55,14 @@ def _pose_at(T_start: np.ndarray, T_end: np.ndarray, s: float, slerp) -> np.ndar
 
 
 def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: float, max_joint_step: float,
-              time_budget_s: float = 0.05, tolerance: float = LINE_TOLERANCE, min_step: float = MIN_STEP) -> LineResult:
+              tolerance: float = LINE_TOLERANCE, min_step: float = MIN_STEP) -> LineResult:
     """IK along the straight line from the tool pose at ``q_full`` to ``T_end`` (exact pose, world).
 
     Waypoints every ``step`` [m]; where the joint segment between two of them strays more than
     ``tolerance`` [m] from the line at its middle, or the joints move more than ``max_joint_step``
     [rad], the step is halved (down to ``min_step``), so the arm may speed through a near-singular
-    stretch but never jumps between IK branches.
+    stretch but never jumps between IK branches. At most ``LINE_TRACKS_PER_STEP`` local descents per
+    waypoint (plus ``LINE_TRACKS_EXTRA``) are spent.
     """
     t0 = time.perf_counter()
     q_full = np.asarray(q_full, float)
@@ -67,16 +74,18 @@ def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: flo
     slerp = Slerp([0.0, 1.0], Rotation.from_matrix([T_start[:3, :3], T_end[:3, :3]])) if turn > 1e-9 else None
     n = max(1, int(np.ceil(length / step)), int(np.ceil(turn / 0.05)))
     ds_min = min_step / max(length, 1e-9)
-    deadline = t0 + time_budget_s
+    budget = LINE_TRACKS_PER_STEP * n + LINE_TRACKS_EXTRA
+    tracks = 0
     out, params = [q], [0.0]
     s_done = 0.0
     pending = [k / n for k in range(n, 0, -1)]  # a stack: next target parameter on top
     while pending:
-        if time.perf_counter() > deadline:
-            return LineResult(False, None, None, f"line IK over its {time_budget_s * 1000:.0f} ms budget", length,
-                              time.perf_counter() - t0)
+        if tracks >= budget:
+            return LineResult(False, None, None, f"line IK over its budget of {budget} descents "
+                              f"{s_done * length:.3f} m along it", length, time.perf_counter() - t0, tracks)
         s_next = pending[-1]
-        q_next, ok = ik.track(_pose_at(T_start, T_end, s_next, slerp), q, q_full, max(deadline - time.perf_counter(), 1e-4))
+        q_next, ok = ik.track(_pose_at(T_start, T_end, s_next, slerp), q, q_full)
+        tracks += 1
         good = ok and float(np.max(np.abs(q_next - q))) <= max_joint_step
         if good and length > 0:
             mid = ik.tcp_pose(0.5 * (q + q_next), q_full)[:3, 3]
@@ -90,12 +99,13 @@ def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: flo
         if s_next - s_done <= ds_min:
             at = s_next * length
             if not ok:
-                return LineResult(False, None, None, f"IK lost the line {at:.3f} m along it", length, time.perf_counter() - t0)
+                return LineResult(False, None, None, f"IK lost the line {at:.3f} m along it", length,
+                                  time.perf_counter() - t0, tracks)
             jump = float(np.max(np.abs(q_next - q)))
             return LineResult(False, None, None, f"joints jump {jump:.2f} rad {at:.3f} m along the line "
-                              f"(the arm would leave it)", length, time.perf_counter() - t0)
+                              f"(the arm would leave it)", length, time.perf_counter() - t0, tracks)
         pending.append(0.5 * (s_done + s_next))
-    return LineResult(True, np.array(out), np.array(params) * length, "", length, time.perf_counter() - t0)
+    return LineResult(True, np.array(out), np.array(params) * length, "", length, time.perf_counter() - t0, tracks)
 
 
 def check_line(q_base: np.ndarray, waypoints: np.ndarray, distances: np.ndarray,

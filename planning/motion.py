@@ -59,8 +59,6 @@ class PlanStatus(enum.Enum):
     TIMING_FAILED = "timing_failed"
 
 
-#: [s] wall-time ceiling of a stroke's line IK
-STROKE_TIME_BUDGET_S = 0.5
 #: collision worlds kept (each holds one cloud's octree)
 WORLD_CACHE_SIZE = 3
 
@@ -406,9 +404,7 @@ class MotionPlanner:
         T1 = T0.copy()
         T1[:3, 3] += np.asarray(request.stroke, float)
         c = cfg.planning.cartesian
-        # A long stroke (a carry to the bin) tracks many steps: its time budget is a ceiling only (a line
-        # IK cannot follow fails at once).
-        line = tool_line(ik, q_start, T1, c.step, c.max_joint_step, time_budget_s=STROKE_TIME_BUDGET_S)
+        line = tool_line(ik, q_start, T1, c.step, c.max_joint_step)
         if not line.success:
             return _fail(PlanStatus.LINE_FAILED, "ik", f"stroke: {line.reason}", {})
         keep = reduce_waypoints(line.waypoints, REDUCE_FRACTION * cfg.planning.timing.max_deviation, return_index=True)

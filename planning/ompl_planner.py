@@ -5,8 +5,12 @@ The state space is the arm's 7 joints within their limits; a state is valid when
 Python ``MotionValidator`` that tests the straight joint segment at ``planning.planner.resolution``
 (max over joints), coarse to fine. Before OMPL is called the direct segment start -> goal is tried
 (most transit motions over a table are free). The path found is shortened by OMPL's path simplifier
-(vertex reduction, shortcuts) within ``simplify_time_s``. The same seed gives the same path: OMPL
-draws from a process-wide seed generator, which :func:`_seed_ompl` re-seeds before each plan.
+(vertex reduction, then up to ``simplify_rounds`` rounds of shortcuts).
+
+The same seed gives the same path on any machine: OMPL draws from a process-wide seed generator,
+which :func:`_seed_ompl` re-seeds before each plan, and the budgets that decide are counts (planner
+iterations ``max_iterations``, shortcut rounds), not wall time. ``time_budget_s`` and
+``simplify_time_s`` are ceilings only, far above what the counts take; a plan a ceiling cut says so.
 """
 
 from __future__ import annotations
@@ -47,6 +51,8 @@ class PathResult:
     simplify_s: float = 0.0  # [s]
     direct: bool = False  # the straight segment start -> goal was free
     checks: int = 0  # states checked for collision
+    iterations: int = 0  # planner iterations (0 when the direct segment was free)
+    ceiling: bool = False  # a wall-time ceiling, not a count, ended planning or shortening (machine-dependent)
 
     @property
     def success(self) -> bool:
@@ -59,6 +65,23 @@ def _seed_ompl(seed: int) -> None:
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
     ou.setLogLevel(level)
+
+
+class _IterationBudget:
+    """An OMPL termination condition that is true after ``limit`` evaluations: planners evaluate their
+    condition once per iteration, so this is an iteration budget (OMPL's ``IterationTerminationCondition``,
+    which the Python bindings do not expose)."""
+
+    def __init__(self, limit: int):
+        self.limit, self.calls = int(limit), 0
+
+    def __call__(self) -> bool:
+        self.calls += 1
+        return self.calls > self.limit
+
+    @property
+    def spent(self) -> bool:
+        return self.calls > self.limit
 
 
 class _SegmentValidator(ob.MotionValidator):
@@ -88,8 +111,9 @@ class JointPlanner:
         return np.array([state[0], state[1], state[2], state[3], state[4], state[5], state[6]])
 
     def plan(self, q_base: np.ndarray, q_start: np.ndarray, q_goal: np.ndarray, seed: int = 0,
-             time_budget_s: float | None = None) -> PathResult:
-        """A path from ``q_start`` to ``q_goal`` (arm joints [rad]); ``q_base`` is the full configuration of the rest."""
+             max_iterations: int | None = None) -> PathResult:
+        """A path from ``q_start`` to ``q_goal`` (arm joints [rad]); ``q_base`` is the full configuration of
+        the rest. ``max_iterations`` overrides ``planning.planner.max_iterations``."""
         s = self.settings
         checker = self.checker
         q_base = np.array(q_base, dtype=float)
@@ -137,33 +161,43 @@ class JointPlanner:
         planner.setProblemDefinition(pdef)
         planner.setup()
         t0 = time.perf_counter()
-        budget = s.time_budget_s if time_budget_s is None else time_budget_s
-        status = planner.solve(ob.timedPlannerTerminationCondition(budget))
+        budget = _IterationBudget(s.max_iterations if max_iterations is None else max_iterations)
+        ptc = ob.plannerOrTerminationCondition(ob.PlannerTerminationCondition(budget),
+                                               ob.timedPlannerTerminationCondition(s.time_budget_s))
+        status = planner.solve(ptc)
         planning_s = time.perf_counter() - t0
+        iterations = min(budget.calls, budget.limit)
         if not pdef.hasExactSolution():
-            return PathResult(PathStatus.NO_PATH, None, f"{s.name} found no path in {budget:.2f} s ({status})",
-                              planning_s, checks=checker.checks - checks0)
+            if budget.spent:
+                why = f"{s.name} found no path in {budget.limit} iterations ({planning_s:.2f} s)"
+            else:
+                why = f"{s.name} found no path within its {s.time_budget_s:.2f} s ceiling ({iterations} iterations; {status})"
+            return PathResult(PathStatus.NO_PATH, None, why, planning_s, checks=checker.checks - checks0,
+                              iterations=iterations, ceiling=not budget.spent)
         path = pdef.getSolutionPath()
         t1 = time.perf_counter()
-        self._simplify(si, path, t1 + s.simplify_time_s)
+        cut = self._simplify(si, path, s.simplify_rounds, t1 + s.simplify_time_s)
         simplify_s = time.perf_counter() - t1
         waypoints = np.array([to_array(st) for st in path.getStates()])
         waypoints[0], waypoints[-1] = q_start, q_goal
-        return PathResult(PathStatus.SUCCESS, waypoints, "", planning_s, simplify_s, checks=checker.checks - checks0)
+        return PathResult(PathStatus.SUCCESS, waypoints, "", planning_s, simplify_s, checks=checker.checks - checks0,
+                          iterations=iterations, ceiling=cut)
 
     @staticmethod
-    def _simplify(si, path, deadline: float) -> None:
-        """Shorten ``path`` in place: vertex reduction and shortcuts, repeated while they help and time is left."""
+    def _simplify(si, path, rounds: int, deadline: float) -> bool:
+        """Shorten ``path`` in place: vertex reduction, then up to ``rounds`` rounds of shortcuts and
+        reduction while they change it. Returns whether the wall-time ``deadline`` cut it short."""
         ps = og.PathSimplifier(si)
         ps.reduceVertices(path)
         ps.collapseCloseVertices(path)
-        for _ in range(8):
+        for _ in range(rounds):
             if time.perf_counter() > deadline:
-                break
+                return True
             changed = ps.partialShortcutPath(path)
             changed |= ps.reduceVertices(path)
             if not changed:
                 break
+        return False
 
     def _hits(self, q_base: np.ndarray, q_arm: np.ndarray) -> str:
         q = np.array(q_base, dtype=float)

@@ -103,12 +103,15 @@ def test_unreachable_pose_fails_fast_with_a_typed_reason(planner, home):
     assert res.timings_ms["ik"] < 5.0
 
 
-def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, home, robot_model):
+def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, home, robot_model, monkeypatch):
     """A wall of points between start and goal: the direct segment is blocked, RRTConnect finds a way.
-    (Path shortening gets a generous budget here: a loaded machine must not cut it at different points.)"""
-    from executive.config import load_config
+    The same seed gives the same path, also when every collision check is slowed down as on a loaded
+    machine (the budgets that decide are counts, not wall time)."""
+    import time
 
-    planner = MotionPlanner(load_config(overrides={"planning": {"planner": {"simplify_time_s": 2.0}}}), robot_model)
+    from planning.collision_world import ArmChecker
+
+    planner = MotionPlanner(cfg, robot_model)
     arm = "right"
     q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
     assert robot_model.within_limits(q_goal, arm)
@@ -125,6 +128,19 @@ def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg,
     again = planner.plan(req)
     np.testing.assert_array_equal(first.path, again.path)
     np.testing.assert_array_equal(first.trajectory.q, again.trajectory.q)
+    fast_ms = first.timings_ms["plan"]
+    segment_valid = ArmChecker.segment_valid
+
+    def slow(self, *args, **kwargs):
+        t_end = time.perf_counter() + 3e-3  # ~10x a segment check's own time
+        while time.perf_counter() < t_end:
+            pass
+        return segment_valid(self, *args, **kwargs)
+
+    monkeypatch.setattr(ArmChecker, "segment_valid", slow)
+    slowed = planner.plan(req)
+    assert slowed.timings_ms["plan"] > 2.0 * fast_ms, (fast_ms, slowed.timings_ms)
+    np.testing.assert_array_equal(first.path, slowed.path)
     # The MuJoCo world has no such wall; check the planner's own world with a fresh checker instead.
     checker = planner.world(wall, home).checker(arm)
     for q in first.trajectory.q[::3]:

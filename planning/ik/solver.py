@@ -36,6 +36,9 @@ NEAR_SEED_DISTANCE = 0.05
 #: Starts tried for a better-placed solution after one near a singularity or a joint limit was found.
 FALLBACK_STARTS = 4
 NEAR_SEED_ANGLE = 0.5
+#: [s] wall-time ceiling of one local descent (:meth:`RestartingIK.track`): ``max_iterations`` bounds it,
+#: ~2 ms at most on a 2-core machine; the ceiling is a safety net, not a budget
+TRACK_CEILING_S = 0.1
 
 
 def ik_settings(settings: IKConfig | None = None, **overrides) -> IKConfig:
@@ -222,9 +225,11 @@ class RestartingIK:
         J = pin.computeFrameJacobian(model, data, np.asarray(q_arm, float), self._jac_frame, pin.LOCAL_WORLD_ALIGNED)
         return float(np.linalg.svd(J, compute_uv=False)[-1])
 
-    def track(self, T_world_tcp: np.ndarray, q_arm: np.ndarray, q_full: np.ndarray, time_budget_s: float = 0.002) -> tuple[np.ndarray, bool]:
+    def track(self, T_world_tcp: np.ndarray, q_arm: np.ndarray, q_full: np.ndarray,
+              time_budget_s: float = TRACK_CEILING_S) -> tuple[np.ndarray, bool]:
         """One local descent from ``q_arm`` to the exact pose (no restarts, no validity check): for
-        following a tool line, where the solution must stay on the seed's branch. Returns (q, converged)."""
+        following a tool line, where the solution must stay on the seed's branch. Returns (q, converged).
+        ``max_iterations`` bounds it; ``time_budget_s`` [s] is a ceiling only."""
         q, pe, re, _ = self._descend(np.array(q_arm, dtype=float), np.asarray(q_full, float), Goal(np.asarray(T_world_tcp, float)),
                                      time.perf_counter() + time_budget_s)
         return q, bool(pe < self.tol_position and re < self.tol_rotation)
