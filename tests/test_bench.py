@@ -1,9 +1,9 @@
 """``pgs bench``: seeded runs, results.jsonl, the table recomputed from it, workers, resume, bad flags.
 
-The sweeps here are tiny (2 objects, 2 attempts, kinematic backend). The motion planner's budgets
-are wall-clock times (IK 5 ms per pose, path shortening 50 ms); on a loaded machine a search cut short
-can end differently, so these sweeps run with generous budgets (``BUDGETS``), which makes the outcome
-a function of the seeds alone, as the 1-worker / 2-worker comparison checks.
+The sweeps here are tiny (2 objects, 2 attempts, kinematic backend). The budgets that decide a
+mission are counts (IK starts, OMPL iterations, shortcut rounds, line IK descents), so the outcome is
+a function of the seeds alone, as the 1-worker / 2-worker comparison checks; the sweeps pass a config
+file (``BUDGETS``: a larger IK time ceiling) so that the workers' use of ``--config`` is covered too.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from executive.cli import main
 from executive.events import read_events
 from executive.metrics import summarize
 
-BUDGETS = "planning:\n  ik: {time_budget_ms: 100.0}\n  planner: {simplify_time_s: 1.0}\n"
+BUDGETS = "planning:\n  ik: {time_budget_ms: 100.0}\n"
 SEED = 5
 
 
