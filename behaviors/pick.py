@@ -32,6 +32,8 @@ ENGAGED_POSE_TOLERANCE = 0.003
 FINGER_READY_DISTANCE = 0.03
 #: [s] added to the fingers' travel time (their stall detection, a command's start)
 FINGER_SLACK_S = 0.1
+#: what an approach that found an object still between the fingers fails with
+HAND_NOT_EMPTY = "hand not empty"
 #: [rad] a carry's tilt limit is at least the tool's tilt after the lift plus this
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
@@ -97,7 +99,41 @@ class Approach(ScriptLeaf):
         # they open where the arm is, once that is over.)
         if a.arm not in m.background and width >= now and travel_s + FINGER_SLACK_S <= self._time_to_near(m.q_full()):
             return Script([Together([open_, move], label="open on the way")])
-        return Script([open_, move])
+        return Script([open_, *self._hand_empty(width), move])
+
+    def _hand_empty(self, width: float) -> list:
+        """Steps after the fingers moved to ``width`` [m] where the arm is: when they closed in and
+        stopped on something, the object of the last release is still between them (it came to rest
+        on the pile in the bin, which the camera does not see, before it fell clear of the pads, or it
+        is wedged across them). Carried along, it would be dropped on the table or knock the pile out
+        of the bin. They open all the way there (the arm is over its bin after a place) and close in
+        again, the arm still for ``mission.release_wait_s`` while the object falls; stopped again, the
+        approach fails (RecoverAttempt opens them and backs off straight up, off the object)."""
+        m, arm = self.mission, self.mission.action.arm
+        jam = {}
+
+        def free() -> None:
+            tool = m.backend.tool(arm)
+            if tool.gripping:
+                jam["width_m"] = tool.finger_width_m
+                m.log.emit("hand_not_empty", arm=arm, finger_width_m=round(tool.finger_width_m, 4),
+                           commanded_width_m=round(tool.commanded_width_m, 4), over_bin=tool_over_bin(m, arm))
+                m.backend.open_gripper(arm, m.tools[arm].max_opening)
+
+        def close_in() -> None:
+            if jam:
+                m.hold_arm(arm, m.cfg.mission.release_wait_s)
+                m.backend.open_gripper(arm, width)
+
+        def empty() -> str:
+            tool = m.backend.tool(arm)
+            if not tool.gripping:
+                m.hand_not_empty[arm] = 0
+                return ""
+            return f"{HAND_NOT_EMPTY}: the fingers stopped at {tool.finger_width_m * 1000:.1f} mm closing to {width * 1000:.1f} mm"
+
+        return [ToolCommand(arm, free, label="free the hand", timeout_s=2.0),
+                ToolCommand(arm, close_in, label="close in", timeout_s=2.0), Check(empty, label="hand empty")]
 
     def _time_to_near(self, q: np.ndarray) -> float:
         """[s] into the approach when the tool comes within the approach line plus
@@ -117,7 +153,13 @@ class Approach(ScriptLeaf):
         self.mission.action.attempted = True
 
     def failed(self, script, reason: str) -> Status:
-        self.mission.action.failure = ("approach", reason)
+        m, a = self.mission, self.mission.action
+        a.failure = ("approach", reason)
+        if HAND_NOT_EMPTY in reason:
+            # The arm never set off for the object: the first such failure of an arm in a row is no
+            # attempt (RecoverAttempt still opens the fingers and backs off, off what they held).
+            m.hand_not_empty[a.arm] += 1
+            a.attempted = m.hand_not_empty[a.arm] > 1
         return self.fail("approach", reason)
 
 

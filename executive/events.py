@@ -2,8 +2,9 @@
 
 Every event carries ``t_sim`` (simulated time [s]), ``t_wall`` (wall time since the mission started
 [s]) and ``event``; the event kinds and their fields are those of INTERFACES.md (``perceive``,
-``select``, ``plan``, ``attempt``, ``push``, ``failure``, ``end``), plus ``start``, ``give_up`` and
-``place``, which extend it.
+``select``, ``plan``, ``attempt``, ``push``, ``failure``, ``end``), plus ``start``, ``give_up``,
+``place`` and ``hand_not_empty`` (the fingers closed in on an object a release left between them),
+which extend it.
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from typing import Any, TextIO
 
 import numpy as np
 
-EVENT_KINDS = ("start", "perceive", "select", "plan", "attempt", "push", "place", "give_up", "failure", "end")
+EVENT_KINDS = ("start", "perceive", "select", "plan", "attempt", "push", "place", "give_up", "failure", "end",
+               "hand_not_empty")
 
 
 def _plain(value: Any) -> Any:

@@ -372,7 +372,7 @@ def test_fingers_open_on_the_way_only_outward_and_in_time():
 
     import numpy as np
 
-    from behaviors.base import Move, Together, ToolCommand
+    from behaviors.base import Check, Move, Together, ToolCommand
     from behaviors.pick import Approach
     from behaviors.select import PickAction
     from executive.config import load_config
@@ -401,11 +401,86 @@ def test_fingers_open_on_the_way_only_outward_and_in_time():
     steps = script_with_fingers_at(0.01)  # opening by 13 mm
     assert len(steps) == 1 and isinstance(steps[0], Together)
     assert {type(s) for s in steps[0].steps} == {ToolCommand, Move}
+    # Fingers that move before the arm are then checked for an object left between them (below).
+    first = [ToolCommand, ToolCommand, ToolCommand, Check, Move]
     steps = script_with_fingers_at(0.04)  # wider than the grasp's pre-opening: close in first
-    assert [type(s) for s in steps] == [ToolCommand, Move]
+    assert [type(s) for s in steps] == first
     m.action = dataclasses.replace(action, width=0.045)  # opening by 48 mm: longer than the way there
     steps = script_with_fingers_at(0.0)
-    assert [type(s) for s in steps] == [ToolCommand, Move]
+    assert [type(s) for s in steps] == first
+    m.close()
+
+
+def test_an_object_a_release_left_between_the_fingers_falls_into_the_bin_before_the_approach():
+    """MuJoCo. The gripper arm over its bin with the cube still between its fingers (as a release can
+    leave an object wedged across the pads): the fingers closing in before an approach stop on it, so
+    they open all the way there (a ``hand_not_empty`` event), the cube falls into the bin, the arm
+    stays still for ``mission.release_wait_s``, and they close in to the approach's width: the hand is
+    empty. Where the object cannot fall away (the fingers around the cube on the table) the check
+    fails and names the stop; the first such failure of an arm in a row is not counted as an attempt."""
+    import mujoco
+    from py_trees.common import Status
+
+    from behaviors.base import Script, ScriptRunner
+    from behaviors.pick import Approach
+    from behaviors.select import PickAction, over_bin
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config()
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, width, be = "right", 0.02, m.backend
+    body = be.model.body("object_cube")
+    jnt = body.jntadr[0]
+    qadr, dadr = be.model.jnt_qposadr[jnt], be.model.jnt_dofadr[jnt]
+    on_table = be.data.xpos[body.id].copy()
+
+    def run_hand_empty(T):
+        m.action = PickAction("grasp", arm, T, width, 1.0, 0, None, None, None, np.zeros(0, int))
+        runner = ScriptRunner(m, Script(Approach("Approach", m)._hand_empty(width)))
+        while (status := runner.advance()) is Status.RUNNING:
+            be.step()
+        return status, runner.reason
+
+    be.set_arm(arm, m.drop_configuration(arm))
+    be.open_gripper(arm, m.tools[arm].max_opening)
+    assert be.run_until_idle(3.0)
+    T_bin = be.T_world_tcp(arm)
+    be.data.qpos[qadr:qadr + 7] = [*T_bin[:3, 3], 1.0, 0.0, 0.0, 0.0]  # between the pads, over the bin
+    be.data.qvel[dadr:dadr + 6] = 0.0
+    mujoco.mj_forward(be.model, be.data)
+    be.open_gripper(arm, width)  # the approach's close-in, onto the cube
+    assert be.run_until_idle(3.0) and be.tool(arm).gripping
+    t0 = be.time_s
+    status, reason = run_hand_empty(T_bin)
+    assert status is Status.SUCCESS, reason
+    (event,) = [e for e in m.log.events if e["event"] == "hand_not_empty"]
+    assert event["arm"] == arm and event["over_bin"] and event["finger_width_m"] > width + 0.01
+    cube = be.data.xpos[body.id]
+    assert over_bin(m, arm, cube[:2]) and cube[2] < T_bin[2, 3] - 0.1  # fell into the bin
+    tool = be.tool(arm)
+    assert not tool.gripping and tool.finger_width_m == pytest.approx(width, abs=1e-3)
+    assert m.arm_still_until[arm] >= t0 + cfg.mission.release_wait_s
+
+    # Around the cube on the table: it stays between the fingers, the check fails.
+    be.data.qpos[qadr:qadr + 7] = [*on_table, 1.0, 0.0, 0.0, 0.0]
+    be.data.qvel[dadr:dadr + 6] = 0.0
+    mujoco.mj_forward(be.model, be.data)
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.3]), on_table + [0.0, 0.0, 0.005])
+    ik = m.planner.ik_solver(arm).solve(T, m.q_full(), is_valid=None)
+    assert ik.success
+    be.set_arm(arm, ik.q)
+    be.open_gripper(arm, width)
+    assert be.run_until_idle(3.0) and be.tool(arm).gripping
+    status, reason = run_hand_empty(T)
+    assert status is Status.FAILURE and "hand not empty: the fingers stopped at" in reason
+    assert len([e for e in m.log.events if e["event"] == "hand_not_empty"]) == 2
+    # The arm never set off for the object: the first such failure in a row is no attempt, a second is.
+    leaf = Approach("Approach", m)
+    assert leaf.failed(None, reason) is Status.FAILURE and not m.action.attempted and m.hand_not_empty[arm] == 1
+    assert leaf.failed(None, reason) is Status.FAILURE and m.action.attempted
     m.close()
 
 
