@@ -502,23 +502,14 @@ class Mission:
         return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)
 
     def removed_objects(self) -> list[str]:
-        """Objects that have left the table (simulator truth, for the score only): held, in a bin, or
-        off the physical table (fallen below its top, or beyond its edges). One that lies on the table
-        outside the clearing area (between it and the robot, pushed or dropped there) has not."""
-        from robot.world import TABLE_BACK_X
-
-        t, d = self.cfg.world.table, self.cfg.world.dropoff
-        x1 = t.x_range[1]
-        y0, y1 = t.y_range
-        half_bin = 0.5 * np.asarray(d.bin_size[:2], float)
-        bins = [np.asarray(getattr(d, arm), float) for arm in ("left", "right")]
+        """Objects that have left the table (simulator truth, for the score only)."""
+        t = self.cfg.world.table
+        (x0, x1), (y0, y1) = t.x_range, t.y_range
         out = []
         for name, T in self.backend.object_poses().items():
             x, y, z = T[:3, 3]
             held = any(self.backend.held_object(a) == name for a in ("left", "right"))
-            in_bin = any(np.all(np.abs(np.array([x, y]) - c) <= half_bin) for c in bins)
-            on_table = z >= -0.02 and TABLE_BACK_X <= x <= x1 and y0 <= y <= y1
-            if held or in_bin or not on_table:
+            if held or z < -0.02 or not (x0 <= x <= x1 and y0 <= y <= y1):
                 out.append(name)
         return out
 

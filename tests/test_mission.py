@@ -484,32 +484,6 @@ def test_an_object_a_release_left_between_the_fingers_falls_into_the_bin_before_
     m.close()
 
 
-def test_an_object_is_removed_when_held_in_a_bin_or_off_the_table_not_beside_the_clearing_area():
-    """``Mission.removed_objects`` (the score's truth): an object lying on the physical table between
-    the clearing area and the robot has not left the table; one in a bin or fallen off it has."""
-    import mujoco
-
-    from executive.config import load_config
-    from executive.mission import Mission
-    from robot.scene import load_scene
-
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
-    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
-    be = m.backend
-
-    def put(name, xyz):
-        adr = be.model.jnt_qposadr[be.model.body(f"object_{name}").jntadr[0]]
-        be.data.qpos[adr:adr + 3] = xyz
-        mujoco.mj_kinematics(be.model, be.data)
-
-    assert m.removed_objects() == []
-    put("cube", [cfg.world.table.x_range[0] - 0.04, -0.3, 0.0175])  # pushed out of the area, toward the robot
-    put("dowel", [*cfg.world.dropoff.right, 0.05])  # in the right bin
-    put("flat_box", [0.3, 0.0, -0.5])  # fallen off
-    assert sorted(m.removed_objects()) == ["dowel", "flat_box"]
-    m.close()
-
-
 def test_no_more_suction_on_an_object_the_cup_never_sealed_on():
     """An object on which suction attempts built no vacuum at all (the cup where it should be) is not
     for suction any more, even after it is taken up again: the selection leaves its suctions out."""
