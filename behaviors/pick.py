@@ -110,25 +110,24 @@ class Approach(ScriptLeaf):
         again, the arm still for ``mission.release_wait_s`` while the object falls; stopped again, the
         approach fails (RecoverAttempt opens them and backs off straight up, off the object)."""
         m, arm = self.mission, self.mission.action.arm
-        jam = {}
+        freed = []  # the fingers opened to let go of what they held
 
         def free() -> None:
             tool = m.backend.tool(arm)
             if tool.gripping:
-                jam["width_m"] = tool.finger_width_m
+                freed.append(True)
                 m.log.emit("hand_not_empty", arm=arm, finger_width_m=round(tool.finger_width_m, 4),
                            commanded_width_m=round(tool.commanded_width_m, 4), over_bin=tool_over_bin(m, arm))
                 m.backend.open_gripper(arm, m.tools[arm].max_opening)
 
         def close_in() -> None:
-            if jam:
+            if freed:
                 m.hold_arm(arm, m.cfg.mission.release_wait_s)
                 m.backend.open_gripper(arm, width)
 
         def empty() -> str:
             tool = m.backend.tool(arm)
             if not tool.gripping:
-                m.hand_not_empty[arm] = 0
                 return ""
             return f"{HAND_NOT_EMPTY}: the fingers stopped at {tool.finger_width_m * 1000:.1f} mm closing to {width * 1000:.1f} mm"
 
@@ -151,6 +150,10 @@ class Approach(ScriptLeaf):
     def initialise(self) -> None:
         super().initialise()
         self.mission.action.attempted = True
+
+    def done(self, script) -> Status:
+        self.mission.hand_not_empty[self.mission.action.arm] = 0
+        return Status.SUCCESS
 
     def failed(self, script, reason: str) -> Status:
         m, a = self.mission, self.mission.action

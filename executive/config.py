@@ -228,7 +228,7 @@ class PlannerConfig:
     """OMPL joint-space planning of one arm (``planning.planner``)."""
 
     name: PlannerName
-    max_iterations: int  # [-] planner iterations for finding a path: the budget that decides, the same on any machine
+    max_iterations: int  # [-] planner iterations for finding a path: the budget that decides, the same under any load
     time_budget_s: float  # [s] wall-time ceiling for finding a path (a safety net: binds only far below the iterations' pace)
     simplify_rounds: int  # [-] shortcut rounds for shortening it (fewer when a round changes nothing)
     simplify_time_s: float  # [s] wall-time ceiling for shortening it (a safety net, as time_budget_s)

@@ -52,7 +52,7 @@ planning:
   planner:
     name: RRTConnect
     max_iterations: 20000          # planner iterations to find a path (~1 s on a 2-core machine; a path takes 1-1000): the budget
-                                   # that decides, so a seed gives the same path on an idle, a busy or a slower machine
+                                   # that decides, so a seed gives the same path on an idle or a busy machine
     time_budget_s: 10.0            # [s] wall-time ceiling to find a path: a safety net only
     simplify_rounds: 8             # shortcut rounds to shorten it (stops early when a round changes nothing)
     simplify_time_s: 1.0           # [s] wall-time ceiling to shorten it (a safety net: ~5 ms typical, 60 ms seen)

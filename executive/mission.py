@@ -168,8 +168,8 @@ class Mission:
         # An arm's last motion that something blocked after it had got under way, and the time along it
         # [s] the arm backed off to (what RecoverAttempt backs out along when there is no way straight up)
         self.blocked_motion: dict[str, tuple] = {}
-        # Approaches of each arm in a row that found an object still between the fingers (behaviors.pick
-        # Approach): the first is no attempt, a second in a row is.
+        # Approaches of each arm since its last one that got through that found an object still between
+        # the fingers (behaviors.pick Approach): the first is no attempt, a second in a row is.
         self.hand_not_empty: dict[str, int] = {"left": 0, "right": 0}
         self._recorder = None
         self._view = None

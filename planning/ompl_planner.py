@@ -7,10 +7,11 @@ Python ``MotionValidator`` that tests the straight joint segment at ``planning.p
 (most transit motions over a table are free). The path found is shortened by OMPL's path simplifier
 (vertex reduction, then up to ``simplify_rounds`` rounds of shortcuts).
 
-The same seed gives the same path on any machine: OMPL draws from a process-wide seed generator,
+The same seed gives the same path on one machine under any load: OMPL draws from a process-wide seed generator,
 which :func:`_seed_ompl` re-seeds before each plan, and the budgets that decide are counts (planner
 iterations ``max_iterations``, shortcut rounds), not wall time. ``time_budget_s`` and
 ``simplify_time_s`` are ceilings only, far above what the counts take; a plan a ceiling cut says so.
+Another CPU's floating-point results differ in the last bits, and paths may differ with them.
 """
 
 from __future__ import annotations
