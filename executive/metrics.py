@@ -1,7 +1,8 @@
 """Mission metrics: ``summary.json`` computed from the event log alone.
 
 SR = successful prehensile picks / prehensile attempts (pushes are not attempts);
-CR = objects removed / objects in the scene (an object is removed once it has left the table);
+CR = objects removed / objects in the scene (an object is removed once it has left the table: held,
+fallen, or no part of its footprint over the clearing area, :func:`footprint_overlaps`);
 MPPH (sim) = successful picks per hour of simulated time.
 """
 
@@ -9,6 +10,8 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+
+import numpy as np
 
 #: Failure categories of ``summary.json``; "other" extends INTERFACES.md's four.
 FAILURE_KINDS = ("ik", "plan", "slip", "seal", "other")
@@ -23,6 +26,32 @@ def failure_kind(stage: str, reason: str) -> str:
     if stage in ("verify", "carry"):
         return "seal" if "seal" in reason or "vacuum" in reason else "slip"
     return "other"
+
+
+def footprint_overlaps(p_xy: np.ndarray, x_range: tuple[float, float], y_range: tuple[float, float]) -> bool:
+    """Whether the convex hull of the points ``p_xy`` (N x 2) [m] overlaps the rectangle
+    ``x_range`` x ``y_range`` [m] (edges touching count): no separating axis among the rectangle's two
+    and the hull's edge normals."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    p = np.asarray(p_xy, float)
+    lo = np.array([x_range[0], y_range[0]])
+    hi = np.array([x_range[1], y_range[1]])
+    if np.any(p.max(axis=0) < lo) or np.any(p.min(axis=0) > hi):
+        return False
+    try:
+        hull = p[ConvexHull(p).vertices]
+    except QhullError:  # a footprint without area (a point, a segment): the bounding boxes overlap
+        return True
+    corners = np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    edges = np.roll(hull, -1, axis=0) - hull
+    for n in np.column_stack([-edges[:, 1], edges[:, 0]]):
+        if not np.any(n):
+            continue
+        a, b = hull @ n, corners @ n
+        if a.max() < b.min() or b.max() < a.min():
+            return False
+    return True
 
 
 def summarize(events: list[dict]) -> dict:

@@ -32,8 +32,9 @@ import py_trees
 
 from executive.config import PgsConfig
 from executive.events import EventLog
-from executive.metrics import summarize, write_summary
+from executive.metrics import footprint_overlaps, summarize, write_summary
 from executive.tracking import ObjectTracker
+from robot.objects import body_hull_points
 
 #: Name prefix of the one thread compute jobs (and the sensor's GL context) run on.
 _JOB_THREAD = "pgs-job"
@@ -124,6 +125,7 @@ class Mission:
         if self.out_dir is not None:
             self.out_dir.mkdir(parents=True, exist_ok=True)
         self.world = build_scene_world(cfg, scene, self.rng)
+        self._hull_points = {name: body_hull_points(self.world.model, rec.body) for name, rec in self.world.objects.items()}
         self.backend = make_backend(cfg.robot.backend, self.world, cfg)
         self.robot = RobotModel(self.world.desc)
         self.shape_set = ShapeSet(self.robot)  # the robot's collision shapes, for numpy queries (behaviors.select.bin_lid)
@@ -502,14 +504,19 @@ class Mission:
         return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)
 
     def removed_objects(self) -> list[str]:
-        """Objects that have left the table (simulator truth, for the score only)."""
+        """Objects that have left the table (simulator truth, for the score only): held, fallen below
+        the table top, or with no part of their footprint (the top view of their geoms' hull) over the
+        clearing area. An object lying at the area's edge with its centre outside it is still on the
+        table; one in a bin is not (a 19 cm bottle leaning out of a bin ends 4 cm short of the area)."""
         t = self.cfg.world.table
-        (x0, x1), (y0, y1) = t.x_range, t.y_range
         out = []
         for name, T in self.backend.object_poses().items():
-            x, y, z = T[:3, 3]
             held = any(self.backend.held_object(a) == name for a in ("left", "right"))
-            if held or z < -0.02 or not (x0 <= x <= x1 and y0 <= y <= y1):
+            if held or T[2, 3] < -0.02:
+                out.append(name)
+                continue
+            p_world = self._hull_points[name] @ T[:3, :3].T + T[:3, 3]
+            if not footprint_overlaps(p_world[:, :2], t.x_range, t.y_range):
                 out.append(name)
         return out
 

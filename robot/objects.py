@@ -178,3 +178,39 @@ def _add_mesh_geoms(spec: mujoco.MjSpec, body: mujoco.MjsBody, obj: SceneObject)
         g.density = 0.0
         g.rgba = np.asarray(obj.rgba)
         g.group = VISIBLE_GROUP
+
+
+def body_hull_points(model: mujoco.MjModel, body: str, circle: int = 16) -> np.ndarray:
+    """Points ``p_body`` (N x 3) [m] in the frame of ``body`` whose convex hull is the extent of its
+    geoms: mesh vertices, box corners, polygons of ``circle`` points circumscribing the end circles of
+    cylinders and capsules (a sphere's equator) and the poles of capsule and sphere caps. What scoring
+    needs of an object's extent, e.g. its footprint on the table."""
+    bid = model.body(body).id
+    ring = np.linspace(0.0, 2 * np.pi, circle, endpoint=False)
+    grow = 1.0 / np.cos(np.pi / circle)  # circumscribed polygon
+    unit = np.stack([np.cos(ring), np.sin(ring)], axis=1) * grow
+    out = []
+    for g in np.flatnonzero(model.geom_bodyid == bid):
+        kind, s = mujoco.mjtGeom(int(model.geom_type[g])), model.geom_size[g]
+        if kind == mujoco.mjtGeom.mjGEOM_MESH:
+            k = model.geom_dataid[g]
+            p = np.asarray(model.mesh_vert[model.mesh_vertadr[k]:model.mesh_vertadr[k] + model.mesh_vertnum[k]], float)
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            p = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float) * s
+        elif kind in (mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_SPHERE):
+            # Circles of radius r at the ends of the axis (one at the centre of a sphere), plus the
+            # poles of a capsule's or sphere's caps: their hull holds the footprint of the geom but
+            # for slivers of the caps' sides.
+            r = s[0]
+            half = 0.0 if kind == mujoco.mjtGeom.mjGEOM_SPHERE else s[1]
+            p = np.concatenate([np.column_stack([unit * r, np.full(circle, z)]) for z in (-half, half)])
+            if kind != mujoco.mjtGeom.mjGEOM_CYLINDER:
+                p = np.concatenate([p, [[0.0, 0.0, -half - r], [0.0, 0.0, half + r]]])
+        else:
+            raise ValueError(f"body {body}: geom type {kind} has no hull points")
+        R = np.empty(9)
+        mujoco.mju_quat2Mat(R, model.geom_quat[g])
+        out.append(p @ R.reshape(3, 3).T + model.geom_pos[g])
+    if not out:
+        raise ValueError(f"body {body} has no geoms")
+    return np.concatenate(out)

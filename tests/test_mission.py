@@ -411,6 +411,84 @@ def test_fingers_open_on_the_way_only_outward_and_in_time():
     m.close()
 
 
+def test_footprint_overlap_is_the_hulls_not_the_bounding_boxes():
+    """``executive.metrics.footprint_overlaps`` on hand-made footprints against a 1 x 1 m area."""
+    from executive.metrics import footprint_overlaps
+
+    area = ((0.0, 1.0), (0.0, 1.0))
+    square = np.array([[0.0, 0.0], [0.1, 0.0], [0.1, 0.1], [0.0, 0.1]])
+    assert footprint_overlaps(square + [0.45, 0.45], *area)  # inside
+    assert footprint_overlaps(square + [-0.05, 0.45], *area)  # across the edge, centre outside
+    assert footprint_overlaps(square + [-0.1, 0.45], *area)  # edges touching
+    assert not footprint_overlaps(square + [-0.11, 0.45], *area)
+    # A diamond off the area's corner: its bounding box overlaps the area, the diamond does not.
+    diamond = np.array([[0.0, -0.1], [0.1, 0.0], [0.0, 0.1], [-0.1, 0.0]]) + [-0.06, -0.06]
+    assert not footprint_overlaps(diamond, *area)
+    assert footprint_overlaps(diamond + [0.03, 0.03], *area)
+    # Many points inside the hull change nothing.
+    cloud = np.random.default_rng(0).uniform(-0.1, 0.1, (200, 2)) @ np.array([[0.5, 0.5], [-0.5, 0.5]]) + [-0.06, -0.06]
+    assert footprint_overlaps(np.vstack([diamond, cloud]), *area) is False
+
+
+def test_hull_points_bound_each_geom_type_within_two_percent():
+    """``robot.objects.body_hull_points``: the top-view extent of a body's hull points along any
+    direction is that of its geoms, from above (circles are circumscribed polygons, 1/cos(pi/16))."""
+    from executive.config import load_config
+    from robot.objects import SceneObject, body_hull_points
+    from robot.world import World
+
+    cfg = load_config()
+    lying = np.eye(4)
+    lying[:3, :3] = [[1, 0, 0], [0, 0, -1], [0, 1, 0]]  # axis along y
+    objs = [SceneObject("b", "box", (0.04, 0.06, 0.02), np.eye(4)),
+            SceneObject("c", "cylinder", (0.02, 0.10), lying),
+            SceneObject("k", "capsule", (0.01, 0.08), lying),
+            SceneObject("s", "sphere", (0.03,), np.eye(4))]
+    # Half-extents along x and y of each, lying with its axis along y.
+    truth = {"b": (0.02, 0.03), "c": (0.02, 0.05), "k": (0.01, 0.05), "s": (0.03, 0.03)}
+    w = World.build(cfg, objs)
+    for o in objs:
+        p = body_hull_points(w.model, w.objects[o.name].body)
+        R = o.T_world_object[:3, :3]
+        p_top = (p @ R.T)[:, :2]
+        hx, hy = truth[o.name]
+        for axis, h in ((0, hx), (1, hy)):
+            ext = np.abs(p_top[:, axis]).max()
+            assert h - 1e-9 <= ext <= h * 1.02 + 1e-9, (o.name, axis, ext, h)
+
+
+def test_an_object_is_removed_when_held_fallen_or_wholly_off_the_clearing_area():
+    """``Mission.removed_objects`` (the score's truth): an object whose footprint still reaches over
+    the clearing area's edge is on the table though its centre is outside; one wholly beside the area,
+    in a bin or fallen off the table is removed."""
+    import mujoco
+
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    be = m.backend
+    x0 = cfg.world.table.x_range[0]
+
+    def put(name, xyz):
+        adr = be.model.jnt_qposadr[be.model.body(f"object_{name}").jntadr[0]]
+        be.data.qpos[adr:adr + 3] = xyz
+        be.data.qpos[adr + 3:adr + 7] = [1.0, 0.0, 0.0, 0.0]
+        mujoco.mj_kinematics(be.model, be.data)
+
+    assert m.removed_objects() == []
+    put("cube", [x0 - 0.01, -0.3, 0.0175])  # 35 mm cube, centre 1 cm short of the area's near edge
+    assert m.removed_objects() == []
+    put("cube", [x0 - 0.02, -0.3, 0.0175])  # 2.5 mm short of it
+    assert m.removed_objects() == ["cube"]
+    put("dowel", [*cfg.world.dropoff.right, 0.05])  # in the right bin
+    put("flat_box", [0.3, 0.0, -0.5])  # fallen off
+    assert sorted(m.removed_objects()) == ["cube", "dowel", "flat_box"]
+    m.close()
+
+
 def test_an_object_a_release_left_between_the_fingers_falls_into_the_bin_before_the_approach():
     """MuJoCo. The gripper arm over its bin with the cube still between its fingers (as a release can
     leave an object wedged across the pads): the fingers closing in before an approach stop on it, so
