@@ -9,6 +9,7 @@ import numpy as np
 from py_trees.common import Status
 
 from behaviors.base import JobLeaf, MissionLeaf, Move, Script, ScriptLeaf
+from behaviors.select import with_bin_piles
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest, PlanStatus
 
@@ -60,7 +61,8 @@ class Retract(ScriptLeaf):
         q = m.q_full()
 
         def plan_home(arm, q_start, seen=True):
-            return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=cloud if seen else None, seed=m.seed), "retract")
+            scene = with_bin_piles(m, arm, cloud if seen else None, q_start)
+            return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=scene, seed=m.seed), "retract")
 
         for arm in ("left", "right"):
             # An arm outside the camera's view may stay; one whose carry goes on in the background is

@@ -482,6 +482,7 @@ class Place(ScriptLeaf):
         out of the camera's view, and the next Retract moves it when it is not)."""
         m = self.mission
         if ok:
+            m.deliver(a.arm, a.attached)
             m.log.emit("place", arm=a.arm, object_removed=len(m.removed_objects()), background_s=round(background_s, 3))
             return
         if a.failure is None or a.failure[0] != "carry":
@@ -495,6 +496,7 @@ class Place(ScriptLeaf):
 
     def done(self, script) -> Status:
         m, a = self.mission, self.mission.action
+        m.deliver(a.arm, a.attached)
         m.log.emit("place", arm=a.arm, object_removed=len(m.removed_objects()))
         return Status.SUCCESS
 

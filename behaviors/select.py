@@ -119,6 +119,38 @@ def bin_lid(mission, arm: str, q: np.ndarray | None = None) -> np.ndarray:
     return np.column_stack([X.ravel(), Y.ravel(), np.full(X.size, z)])
 
 
+def bin_pile(mission, bin_arm: str) -> np.ndarray:
+    """Points (n, 3) world [m] filling ``bin_arm``'s bin up to the top the objects delivered there may
+    reach (:meth:`executive.mission.Mission.pile_top`), ``BIN_LID_SPACING`` apart; none while it is empty.
+    The camera does not see into the bins: without this a path over a bin may sweep through its pile."""
+    top = mission.pile_top(bin_arm)
+    if top <= 0.0:
+        return np.zeros((0, 3))
+    d = mission.cfg.world.dropoff
+    centre = np.asarray(getattr(d, bin_arm), float)
+    half = 0.5 * np.asarray(d.bin_size[:2], float) - 0.5 * BIN_LID_SPACING
+    xs = centre[0] + np.arange(-half[0], half[0] + 1e-9, BIN_LID_SPACING)
+    ys = centre[1] + np.arange(-half[1], half[1] + 1e-9, BIN_LID_SPACING)
+    zs = np.arange(top, 0.0, -mission.cfg.planning.collision.octree_resolution)
+    X, Y, Z = np.meshgrid(xs, ys, zs, indexing="ij")
+    return np.column_stack([X.ravel(), Y.ravel(), Z.ravel()])
+
+
+def with_bin_piles(mission, arm: str, cloud: np.ndarray | None, q: np.ndarray | None = None) -> np.ndarray | None:
+    """``cloud`` (None: the empty table) with the piles in the bins (:func:`bin_pile`) that ``arm``'s
+    tool is not above at the full configuration ``q`` (default: now): a motion that starts over a bin
+    leaves it by its lid (:func:`bin_lid`), not through the pile it is above."""
+    if not mission.cfg.mission.bin_piles:
+        return cloud
+    q = mission.q_full() if q is None else q
+    xy = mission.robot.fk(q, mission.robot.tcp_frame(arm))[:2, 3]
+    piles = [bin_pile(mission, b) for b in ("left", "right") if not over_bin(mission, b, xy)]
+    piles = [p for p in piles if len(p)]
+    if not piles:
+        return cloud
+    return np.vstack(([] if cloud is None else [np.asarray(cloud, float).reshape(-1, 3)]) + piles)
+
+
 def top_centres(cloud: np.ndarray, segmentation, depth: float = 0.01) -> dict[int, np.ndarray]:
     """Per instance, the centre (x, y) of its top within ``depth`` [m] of its highest point: the
     overhead camera also sees side faces, which pull the plain centroid sideways."""
@@ -237,7 +269,7 @@ class SelectPrehensile(JobLeaf):
         reachable = [c for c in candidates if c[1]][: cfg.max_candidates]
         reachable += [c for c in candidates if not c[1]][: cfg.max_unmapped_candidates]
         tried = []
-        clouds = {arm: np.vstack([cloud, bin_lid(m, arm, q)]) if cfg.bin_lid else cloud for arm in m.tools}
+        clouds = {arm: with_bin_piles(m, arm, np.vstack([cloud, bin_lid(m, arm, q)]) if cfg.bin_lid else cloud, q) for arm in m.tools}
         for _, _, kind, arm, i in reachable:
             p = props.grasps if kind == "grasp" else props.suctions
             score = float(p.score[i])
@@ -338,6 +370,7 @@ class SelectPush(JobLeaf):
         cloud = perc.capture.cloud
         cfg = m.cfg.mission
         q = m.q_plan()
+        piled = {arm: with_bin_piles(m, arm, cloud, q) for arm in m.tools}
         tried = []
         for prop in pushes[: cfg.max_push_candidates]:
             arm = prop.arm
@@ -350,7 +383,7 @@ class SelectPush(JobLeaf):
                 # The closed fingers / the cup push alike turned about the tool axis: each turn is
                 # another IK solution.
                 T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
-                down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=cloud, seed=m.seed + 17 * k),
+                down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=piled[arm], seed=m.seed + 17 * k),
                               "push-approach")
                 tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "turn": k,
                               "ok": down.success, "reason": down.reason})

@@ -1331,6 +1331,7 @@ class MissionConfig:
     max_pushes_per_object: int  # the paper: at most 2, then the object is given up
     held_radius: float  # [m] the held object's box is made of its points within this of the tool (xy)
     bin_lid: bool  # an approach that starts over the arm's bin plans with a lid just under the tool (the pile there is unseen)
+    bin_piles: bool  # approaches, pushes and retracts that do not start over a bin plan around the pile delivered there (Mission.pile_top); off by default
     push_start_solutions: int  # IK solutions of a push's start tried until the stroke can be followed
     push_approach: float  # [m] the tool comes down onto the push start from this high
     push_retreat: float  # [m] lift after a push stroke

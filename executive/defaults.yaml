@@ -294,6 +294,12 @@ mission:
   max_pushes_per_object: 2         # the paper's protocol
   held_radius: 0.10               # [m] the held object's collision box: its points this close to the tool (0.06 left a 17 cm bottle's ends, a basket's far wall out of it: carried into the body or a bin wall)
   bin_lid: true                    # an approach starting over the arm's bin is planned with a lid over the bin, below the arm's lowest point by the collision padding, one octree leaf and 3 mm: it leaves the bin before it goes down (the camera does not see the pile of what was dropped there, which reaches up to the tool)
+  # The camera does not see into the bins either: with bin_piles, approaches, pushes and retracts
+  # that do not start over a bin are planned around a block filling it up to where what was delivered
+  # there may reach (Mission.pile_top). Off: forty seeds at f933299 with it on, 5 missions differed,
+  # SR 0.909 -> 0.908, CR 0.943 -> 0.941 (README, eighteenth session); seed 8 at 5e35a2e on another
+  # machine had a retract home sweep a book out of its bin, which it avoids.
+  bin_piles: false
   push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]

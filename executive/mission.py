@@ -34,7 +34,11 @@ from executive.config import PgsConfig
 from executive.events import EventLog
 from executive.metrics import footprint_overlaps, summarize, write_summary
 from executive.tracking import ObjectTracker
+from planning.collision_world import BIN_WALL
 from robot.objects import body_hull_points
+
+#: [m] a bin's pile is taken to reach at most this far under the release height (the arm releases there)
+PILE_TOP_BELOW_RELEASE = 0.04
 
 #: Name prefix of the one thread compute jobs (and the sensor's GL context) run on.
 _JOB_THREAD = "pgs-job"
@@ -173,6 +177,8 @@ class Mission:
         # Approaches of each arm since its last one that got through that found an object still between
         # the fingers (behaviors.pick Approach): the first is no attempt, a second in a row is.
         self.hand_not_empty: dict[str, int] = {"left": 0, "right": 0}
+        # Full extents [m] of the held-object boxes each arm delivered to its bin (what the unseen pile is made of)
+        self.delivered: dict[str, list[np.ndarray]] = {"left": [], "right": []}
         self._recorder = None
         self._view = None
         # Carries to the bins going on in the background (behaviors.base.Background), by arm; the arms
@@ -499,6 +505,24 @@ class Mission:
             ok = ok and bool(np.all(q >= lim.lower) and np.all(q <= lim.upper))
             self._drop_q[arm] = np.array(q) if ok else None
         return self._drop_q[arm]
+
+    def deliver(self, arm: str, attached) -> None:
+        """Note that ``arm`` released the object it held (its box, a
+        :class:`planning.collision_world.AttachedObject`) over its bin."""
+        self.delivered[arm].append(2.0 * np.asarray(attached.half_extents, float))
+
+    def pile_top(self, arm: str) -> float:
+        """[m] world height the pile in ``arm``'s bin may reach (0: nothing delivered): the objects
+        stacked flat (their boxes' shortest extents added) or the longest leaning up on a wall (its
+        longest extent), whichever is higher, at most ``PILE_TOP_BELOW_RELEASE`` under the release
+        height. From the held-object boxes only: the camera does not see into the bins."""
+        boxes = self.delivered[arm]
+        if not boxes:
+            return 0.0
+        d = self.cfg.world.dropoff
+        stacked = sum(float(np.min(b)) for b in boxes)
+        leaning = max(float(np.max(b)) for b in boxes)
+        return min(BIN_WALL + max(stacked, leaning), d.release_height - PILE_TOP_BELOW_RELEASE)
 
     def at_home(self, arm: str, tol: float = 0.02) -> bool:
         return bool(np.max(np.abs(self.backend.q(arm) - self.home[arm])) <= tol)

@@ -816,6 +816,58 @@ def test_an_approach_from_over_the_bin_leaves_it_before_going_down(tmp_path):
     m.close()
 
 
+def test_the_unseen_pile_in_a_bin_blocks_paths_that_do_not_start_over_it(tmp_path):
+    """What an arm delivered to its bin piles up there unseen: ``Mission.pile_top`` takes the held
+    boxes stacked flat or the longest leaning up, under the release height; an arm's plans that do
+    not start over that bin get the bin filled up to there (``with_bin_piles``). A pose with the
+    tool 3 cm under the pile's top, over the bin, is free before and after the deliveries, reached
+    from home only without the pile; the arm over its bin plans without its own pile (the lid's job)."""
+    from behaviors.select import bin_pile, with_bin_piles
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.collision_world import AttachedObject
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T
+
+    scene = tmp_path / "cube.yaml"
+    scene.write_text("objects:\n  - {name: cube, shape: box, size: [0.02, 0.02, 0.02], mass: 0.05, pose: {xyz: [0.40, -0.30, 0.02]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "mission": {"bin_piles": True}})
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, max_attempts=1)
+    arm, d = "right", cfg.world.dropoff
+    assert m.pile_top(arm) == 0.0 and len(bin_pile(m, arm)) == 0
+    assert with_bin_piles(m, arm, None) is None  # nothing delivered: the plan's cloud as it was
+    m.deliver(arm, AttachedObject(arm, (0.03, 0.02, 0.01), np.eye(4)))
+    assert m.pile_top(arm) == pytest.approx(0.005 + 0.06)  # one box, leaning up
+    for _ in range(3):
+        m.deliver(arm, AttachedObject(arm, (0.04, 0.04, 0.02), np.eye(4)))
+    assert m.pile_top(arm) == pytest.approx(0.005 + 0.02 + 3 * 0.04)  # stacked flat
+    m.deliver(arm, AttachedObject(arm, (0.04, 0.04, 0.02), np.eye(4)))
+    top = m.pile_top(arm)
+    assert top == pytest.approx(d.release_height - 0.04)  # at most 4 cm under the release height
+    pile = bin_pile(m, arm)
+    centre, half = np.asarray(d.right), 0.5 * np.asarray(d.bin_size[:2])
+    assert np.all(np.abs(pile[:, :2] - centre) <= half) and pile[:, 2].max() == pytest.approx(top)
+    assert pile[:, 2].min() > 0.0 and len(np.unique(pile[:, 2])) >= 10  # the column is filled, not a lid
+    q = m.q_full()  # home: not over the bin
+    assert len(with_bin_piles(m, arm, None, q)) == len(pile)
+    assert len(with_bin_piles(m, "left", None, q)) == len(pile)  # the other arm's plans see it too
+    ik = m.planner.ik_solver(arm)
+    q_drop = m.drop_configuration(arm)
+    T_in = make_T(ik.tcp_pose(q_drop, q)[:3, :3], [*centre, top - 0.03])
+    q_in, ok = ik.track(T_in, q_drop, q, time_budget_s=0.2)
+    assert ok
+    assert m.plan(PlanRequest(arm, q, q_goal=q_in, seed=0), "test").success
+    assert not m.plan(PlanRequest(arm, q, q_goal=q_in, cloud=with_bin_piles(m, arm, None, q), seed=0), "test").success
+    m.backend.set_arm(arm, q_drop)
+    assert with_bin_piles(m, arm, None) is None  # over its own bin: no pile of its own
+    m.close()
+    off = Mission(load_config(overrides={"robot": {"backend": "kinematic"}}), load_scene(scene, cfg), seed=0, max_attempts=1)
+    off.deliver(arm, AttachedObject(arm, (0.04, 0.04, 0.02), np.eye(4)))
+    assert with_bin_piles(off, arm, None) is None  # mission.bin_piles false (the default): the cloud as it was
+    off.close()
+
+
 def test_an_arm_over_its_bin_stays_unless_it_hides_the_table_volume():
     """Retract's test: the right arm over its bin with the elbow above the table's back edge (its
     bounding spheres reach into the camera's view of the table volume) covers no pixel that sees the
