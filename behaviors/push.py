@@ -8,6 +8,16 @@ from py_trees.common import Status
 from behaviors.base import Move, Script, ScriptLeaf, ToolCommand
 
 
+def moved_most(before: dict[str, np.ndarray], after: dict[str, np.ndarray], names: set[str]) -> tuple[str | None, float]:
+    """Of the objects ``names``, the one whose pose (world 4x4) moved farthest on the table plane from
+    ``before`` to ``after``, and that distance [m]; (None, 0) when there is none."""
+    moved = {n: float(np.linalg.norm(after[n][:2, 3] - before[n][:2, 3])) for n in before if n in names and n in after}
+    if not moved:
+        return None, 0.0
+    obj = max(moved, key=moved.get)
+    return obj, moved[obj]
+
+
 class ExecutePush(ScriptLeaf):
     """Close the fingers (the gripper pushes with its fingertips), run the push, remember where the
     object should now be. A blocked push still counts as one of the object's pushes."""
@@ -17,8 +27,9 @@ class ExecutePush(ScriptLeaf):
     def compute(self) -> Script:
         m, p = self.mission, self.mission.push_action
         self._before = m.backend.object_poses()
-        # What an arm carries to its bin in the background moves too, and is not what was pushed.
-        self._carried = {m.backend.held_object(a) for a in m.background} - {None}
+        # Only what lies on the table can be what was pushed: not what an arm holds (a carry to the bin
+        # in the background moves too), lies in a bin, or is falling beside the table.
+        self._on_table = set(self._before) - set(m.removed_objects())
         steps = []
         if m.tools[p.arm].kind == "gripper":
             steps.append(ToolCommand(p.arm, lambda: m.backend.close_gripper(p.arm, 0.0), label="close", timeout_s=2.0))
@@ -33,11 +44,9 @@ class ExecutePush(ScriptLeaf):
         m.tracker.expect_moved(p.tracked, np.asarray(prop.direction, float)[:2] * prop.stroke)
         m.pushes += 1
         m.note(pushes=m.pushes)
-        after = m.backend.object_poses()
-        moved = {n: float(np.linalg.norm(after[n][:2, 3] - self._before[n][:2, 3])) for n in after if n not in self._carried}
-        obj = max(moved, key=moved.get) if moved else None
+        obj, moved_m = moved_most(self._before, m.backend.object_poses(), self._on_table)
         x1, y1, x2, y2 = prop.world
-        m.log.emit("push", arm=p.arm, object=obj, start=[x1, y1], end=[x2, y2], moved_m=round(moved.get(obj, 0.0), 4),
+        m.log.emit("push", arm=p.arm, object=obj, start=[x1, y1], end=[x2, y2], moved_m=round(moved_m, 4),
                    instance=p.instance, target_arm=prop.target_arm, ok=ok, reason=reason, pushes_of_object=p.tracked.pushes)
         return Status.SUCCESS
 

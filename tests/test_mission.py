@@ -770,6 +770,26 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert np.isfinite(pushes[0]["score"])
 
 
+def test_the_push_event_names_the_object_on_the_table_that_moved_most():
+    """``behaviors.push.moved_most``: the push event's ``object`` / ``moved_m`` come from the objects
+    that lay on the table before the push (ExecutePush leaves out ``Mission.removed_objects``: held,
+    in a bin, fallen). Seed 4 at f933299 logged a basket falling beside the table, 0.78 m in a push's
+    time, as the pushed object."""
+    from behaviors.push import moved_most
+    from robot.transforms import make_T
+
+    before = {"faller": make_T(np.eye(3), [0.3, 0.7, -20.0]), "pen": make_T(np.eye(3), [0.36, 0.42, 0.005]),
+              "cube": make_T(np.eye(3), [0.30, 0.10, 0.02])}
+    after = {"faller": make_T(np.eye(3), [0.3, 0.0, -40.0]), "pen": make_T(np.eye(3), [0.36, 0.30, 0.005]),
+             "cube": make_T(np.eye(3), [0.30, 0.11, 0.02])}
+    assert moved_most(before, after, set(before))[0] == "faller"  # what the event said before
+    obj, d = moved_most(before, after, {"pen", "cube"})
+    assert obj == "pen" and d == pytest.approx(0.12)
+    assert moved_most(before, after, set()) == (None, 0.0)
+    still = {n: T.copy() for n, T in before.items()}
+    assert moved_most(before, still, {"pen", "cube"}) == ("pen", 0.0)  # nothing moved: the first, at 0
+
+
 def test_an_approach_from_over_the_bin_leaves_it_before_going_down(tmp_path):
     """The pile in a bin is not seen: an approach that starts with the tool over its bin is planned
     with a lid just under the arm, so the path goes out of the bin's footprint before it goes down.
