@@ -285,7 +285,9 @@ class SelectPrehensile(JobLeaf):
             tried.append({"action": kind, "arm": arm, "score": round(score, 4), "object": inst, "ok": result.success,
                           "stage": result.stage, "reason": result.reason})
             if not result.success:
-                if result.stage == "ik" and result.status.value in ("no_ik", "out_of_reach"):
+                if result.stage == "ik":
+                    # No IK solution, none free of collision, or no way along the approach line: the
+                    # arm cannot take the object there (a push may bring it where it can).
                     m.out_of_reach.append((arm, np.array(T)))
                 continue
             why = lift_blocked(m, arm, m.robot.compose({arm: result.trajectory.q[-1]}, q_plan)) if cfg.lift_check else ""

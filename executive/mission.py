@@ -158,7 +158,7 @@ class Mission:
         self.action = None  # behaviors.select.PickAction being executed
         self.push_action = None  # behaviors.select.PushAction being executed
         self.wanted: int | None = None  # instance id the selection wanted but could not pick
-        self.out_of_reach: list = []  # (arm, T_world_tcp) candidates exact IK could not reach this cycle
+        self.out_of_reach: list = []  # (arm, T_world_tcp) candidates exact IK could not reach or approach this cycle (plan stage "ik")
         self.attempts = 0
         self.successes = 0
         self.pushes = 0

@@ -770,6 +770,40 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert np.isfinite(pushes[0]["score"])
 
 
+def test_an_object_whose_approach_line_fails_is_pushed(tmp_path):
+    """The reachability map has the pen's grasps in the gripper arm's reach, so its capture holds no
+    push for it; when exact planning then fails at the IK stage, here on the approach line (near the
+    reach limit, or a neighbour in the way), SelectPush proposes pushes anew with a reach test that
+    knows where it failed, and pushes the pen (the failure was only recorded for no IK before)."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanStatus, _fail
+    from robot.scene import load_scene
+
+    scene = tmp_path / "pen.yaml"
+    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
+                     " pose: {xyz: [0.38, -0.20, 0.005], rpy: [0, 1.5708, 0]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=2)
+    plan = m.plan
+
+    def approach_line_fails(request, purpose):
+        if purpose in ("grasp-approach", "suction-approach"):
+            return _fail(PlanStatus.LINE_FAILED, "ik", "approach: IK lost the line 0.040 m along it (test)", {})
+        return plan(request, purpose)
+
+    m.plan = approach_line_fails
+    m.run(max_ticks=300)
+    events = read_events(tmp_path / "run" / "mission.jsonl")
+    first = next(e for e in events if e["event"] == "perceive")
+    assert first["instances"] == 1
+    selects = [e for e in events if e["event"] == "select"]
+    assert selects[0]["action"] is None and selects[0]["tried"][0]["reason"].endswith("(test)")
+    pushes = [e for e in selects if e.get("action") == "push"]
+    assert pushes, [e.get("kind") or e.get("action") for e in selects]
+    assert any(e["event"] == "push" and e["object"] == "pen" for e in events)
+
+
 def test_the_push_event_names_the_object_on_the_table_that_moved_most():
     """``behaviors.push.moved_most``: the push event's ``object`` / ``moved_m`` come from the objects
     that lay on the table before the push (ExecutePush leaves out ``Mission.removed_objects``: held,
