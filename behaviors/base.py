@@ -393,6 +393,35 @@ class Background:
         return np.asarray(moves[-1].q[-1], float).copy() if moves else self.runner.mission.backend.q(self.arm)
 
 
+#: [s] a motion's path is tested for the camera's view this often (back from its end) to find where the
+#: rest of it can go on in the background
+HANDOFF_STEP_S = 0.15
+
+
+def handoff_point(mission, arm: str, moves: list[Trajectory], attached=None) -> tuple[int, float] | None:
+    """Where a script of ``moves`` (its first steps, one after the other, all of ``arm``) can go on in
+    the background: (index of the move, [s] into it) from which on the arm, with ``attached`` (the
+    object it holds, or None), stays out of the camera's view of the table volume to the end of the
+    last move (checked every :data:`HANDOFF_STEP_S` back from there); None when the end itself is in
+    view."""
+    samples = [(k, float(t)) for k, traj in enumerate(moves)
+               for t in np.append(np.arange(0.0, traj.duration, HANDOFF_STEP_S), traj.duration)]
+    out = None
+    for k, t in reversed(samples):
+        traj = moves[k]
+        if mission.arm_in_view(arm, q_arm=traj.sample(traj.t[0] + t)[0], attached=attached):
+            break
+        out = (k, t)
+    return out
+
+
+def past_handoff(runner: "ScriptRunner", handoff: tuple[int, float]) -> bool:
+    """Whether ``runner`` has got to ``handoff`` (see :func:`handoff_point`)."""
+    k, t = handoff
+    elapsed = runner.move_elapsed(runner.mission.backend.time_s)
+    return runner.index > k or (runner.index == k and elapsed is not None and elapsed >= t - 1e-9)
+
+
 class ScriptLeaf(JobLeaf):
     """Plans a :class:`Script` in :meth:`compute`, then runs it; :meth:`done` / :meth:`failed` are the
     hooks for what the leaf logs and returns."""

@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import JobLeaf, MissionLeaf, Move, Script, ScriptLeaf
+from behaviors.base import Background, JobLeaf, MissionLeaf, Move, Script, ScriptLeaf, handoff_point, past_handoff
 from behaviors.select import with_bin_piles
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest, PlanStatus
@@ -100,7 +100,34 @@ class Retract(ScriptLeaf):
             trajs = [s[k] if k < len(s) else None for s in moves]
             trajs = [t for t in trajs if t is not None]
             script.steps.append(Move(trajs, label="retract"))
+        if m.cfg.mission.retract_overlap and len(moves) == 1:
+            # One arm going home: once the rest of its way keeps out of the camera's view, it goes on
+            # in the background and the cycle perceives meanwhile.
+            arm = moves[0][0].arm
+            script.data.update(arm=arm, handoff=handoff_point(m, arm, moves[0]))
         return script
+
+    def update(self) -> Status:
+        status = super().update()
+        r = self._runner
+        if status is not Status.RUNNING or r is None or r.script.data.get("handoff") is None:
+            return status
+        if not past_handoff(r, r.script.data["handoff"]):
+            return status
+        m, arm = self.mission, r.script.data["arm"]
+        r.background = True
+        t_handoff = m.backend.time_s
+
+        def on_done(ok: bool, reason: str) -> None:
+            # Stopped on the way (out of view): the arm stays there; the next Retract moves it if the
+            # cycle needs it out of the way, and the next plan of it starts where it is.
+            if not ok:
+                m.log.emit("failure", stage=self.stage, reason=f"{arm} arm: {reason}", leaf=self.name,
+                           background_s=round(m.backend.time_s - t_handoff, 3))
+
+        m.run_in_background(Background(arm, r, on_done))
+        self.feedback_message = f"the {arm} arm goes on home in the background"
+        return Status.SUCCESS
 
     def _escape(self, arm: str, q: np.ndarray, cloud):
         """A slow joint move from ``q`` (full configuration) to the first configuration clear of

@@ -14,7 +14,8 @@ import time
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Background, Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait
+from behaviors.base import (Background, Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait,
+                            handoff_point, past_handoff)
 from behaviors.select import SHORT_LIFT_FRACTION, preopen_width, tool_over_bin
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
@@ -46,9 +47,6 @@ BACK_OUT_SPEED = 0.3
 #: [rad] a blocked arm that the contact pushed at most this far off its path (any joint) still backs
 #: out along it (its first waypoint is where it is)
 BACK_OUT_MAX_GAP = 0.15
-#: [s] a carry's path is tested for the camera's view this often (back from its end) to find where it
-#: can go on in the background
-HANDOFF_STEP_S = 0.15
 
 
 def log_attempt(mission, action, success: bool, **fields) -> None:
@@ -347,7 +345,8 @@ class Place(ScriptLeaf):
                           + [Check(watch.still_holding, label="over the bin"),
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                              LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")],
-                          data={"handoff": self._handoff(moves) if m.cfg.mission.place_overlap else None, "watch": watch})
+                          data={"handoff": handoff_point(m, a.arm, moves, a.attached) if m.cfg.mission.place_overlap else None,
+                                "watch": watch})
 
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         exclude = self._stale_points(cloud, T_now)
@@ -436,31 +435,13 @@ class Place(ScriptLeaf):
         inside = a.attached.contains(cloud, T_world_tcp, col.octree_resolution + col.padding)
         return a.exclude | inside
 
-    def _handoff(self, moves) -> tuple[int, float] | None:
-        """Where the carry can go on in the background: (index of the move, [s] into it) from which on
-        the arm and the object it holds stay out of the camera's view of the table volume to the end of
-        the last move (checked every ``HANDOFF_STEP_S`` back from there); None when the end itself is in
-        view."""
-        m, a = self.mission, self.mission.action
-        samples = [(k, float(t)) for k, traj in enumerate(moves)
-                   for t in np.append(np.arange(0.0, traj.duration, HANDOFF_STEP_S), traj.duration)]
-        out = None
-        for k, t in reversed(samples):
-            traj = moves[k]
-            if m.arm_in_view(a.arm, q_arm=traj.sample(traj.t[0] + t)[0], attached=a.attached):
-                break
-            out = (k, t)
-        return out
-
     def update(self) -> Status:
         status = super().update()
         r = self._runner
         if status is not Status.RUNNING or r is None or r.script.data.get("handoff") is None:
             return status
-        k, t = r.script.data["handoff"]
         m, a = self.mission, self.mission.action
-        elapsed = r.move_elapsed(m.backend.time_s)
-        if not (r.index > k or (r.index == k and elapsed is not None and elapsed >= t - 1e-9)):
+        if not past_handoff(r, r.script.data["handoff"]):
             return status
         # Out of the camera's view for good: the rest of the carry goes on while the tree moves on.
         r.background = True

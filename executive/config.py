@@ -1340,6 +1340,7 @@ class MissionConfig:
     release_opening: float  # [m] the gripper's release opens this much wider than the held object
     release_wait_s: float  # [s] after a release over the bin the arm stays still this long (the object falls clear); the mission goes on
     place_overlap: bool  # a carry to the bin that has left the camera's view for good goes on while the next cycle perceives and acts
+    retract_overlap: bool  # an arm going home that has left the camera's view for good goes on while the cycle perceives and acts
     engage_timeout_s: float  # [s] longest wait for the tool to close / seal
     pictures: bool  # save a picture per perception step
     settle_interval_s: float  # [s] between the depth frames that must agree before a capture

@@ -311,6 +311,10 @@ mission:
   # moves the other arm meanwhile (a motion that would meet the carrying arm waits for it to finish).
   # Off by default: forty seeds gained 3 % of time per pick, the bench lost SR (README, twelfth session).
   place_overlap: false
+  # Likewise an arm going home before a perception (after a push, a failed attempt, or a release whose
+  # arm shows in the view): once the rest of its way keeps out of the view, the cycle perceives,
+  # selects and moves the other arm meanwhile.
+  retract_overlap: true
   release_wait_s: 0.3              # [s] after a release over the bin that arm stays still this long (the object falls clear); the next cycle perceives meanwhile
   engage_timeout_s: 2.5            # [s]
   pictures: true

@@ -1045,3 +1045,42 @@ def test_every_selected_pick_was_checked_for_its_lift(kinematic_run):
         plans = [e for e in events[:i] if e["event"] == "plan" and e["t_sim"] == events[i]["t_sim"]]
         assert plans[-1]["purpose"] == "lift-check" and plans[-1]["ok"] and plans[-1]["arm"] == events[i]["arm"]
         assert plans[-2]["purpose"].endswith("-approach") and plans[-2]["ok"]
+
+
+def test_an_arm_going_home_out_of_view_goes_on_in_the_background():
+    """With ``mission.retract_overlap`` (the default) Retract hands an arm's way home to the background
+    once the rest of it keeps out of the camera's view: the leaf succeeds (the cycle perceives) with
+    the arm out of view short of home, plans of it start at home, and it gets there; off, the leaf
+    succeeds with the arm at home."""
+    from py_trees.common import Status
+
+    from behaviors.perceive import Retract
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    for overlap in (True, False):
+        cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "mission": {"retract_overlap": overlap}})
+        m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+        arm, be = "right", m.backend
+        T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.40, -0.05, 0.16])  # over the middle of the table
+        ik = m.planner.ik_solver(arm).solve(T, m.q_full(), is_valid=None)
+        assert ik.success
+        be.set_arm(arm, ik.q)
+        assert m.arm_in_view(arm) and not m.at_home(arm)
+        leaf = Retract("Retract", m)
+        leaf.initialise()
+        while (status := leaf.update()) is Status.RUNNING:
+            be.step()
+        assert status is Status.SUCCESS
+        if overlap:
+            assert arm in m.background and not m.at_home(arm) and not m.arm_in_view(arm)
+            assert np.allclose(m.q_plan()[m.robot.q_indices(arm)], m.home[arm], atol=1e-6)
+            t_handoff = be.time_s
+            m.drain_background()
+            assert not m.background and be.time_s > t_handoff
+        else:
+            assert not m.background
+        assert m.at_home(arm) and not [e for e in m.log.events if e["event"] == "failure"]
+        m.close()
