@@ -241,6 +241,13 @@ class ScriptRunner:
                 return f"the {traj.arm} arm is {gap:.3f} rad from where this motion was planned to start"
         return ""
 
+    def _arm_moving(self, step) -> bool:
+        """Whether ``step`` would start a motion of an arm whose last motion is not over yet: one that a
+        carry in the background was stopping (its watch saw the object slip) when that carry failed and
+        handed the arm back. The step waits for it to come to rest."""
+        b = self.mission.backend
+        return any(b.motion(t.arm).busy for t in step_trajectories(step))
+
     def _held(self, step) -> bool:
         """Whether ``step`` would start a motion of an arm that must stay still for now (:class:`LetGo`);
         the runner is asked to let that time pass."""
@@ -326,7 +333,7 @@ class ScriptRunner:
             step = steps[self.index]
             if not self._started:
                 # (A step held for its own arm's let-go is tested against the carries when it can start.)
-                if self._held(step) or self._behind_background(step):
+                if self._held(step) or self._behind_background(step) or self._arm_moving(step):
                     return Status.RUNNING
                 gap = self._start_gap(step)
                 if gap:

@@ -1084,3 +1084,39 @@ def test_an_arm_going_home_out_of_view_goes_on_in_the_background():
             assert not m.background
         assert m.at_home(arm) and not [e for e in m.log.events if e["event"] == "failure"]
         m.close()
+
+
+def test_a_motion_of_an_arm_still_stopping_waits_for_it():
+    """A script's motion of an arm whose last motion is not over (a background carry that failed
+    while its arm was still stopping hands the arm back so) waits until that motion has ended, then
+    starts from where it ended; it does not start on the busy arm (the backend refuses that)."""
+    from py_trees.common import Status
+
+    from behaviors.base import Move, Script, ScriptRunner
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, be, q = "right", m.backend, m.q_full()
+    there = m.planner.plan(PlanRequest(arm, q, target=make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.35, -0.2, 0.2]), seed=0))
+    assert there.success, there.reason
+    q_there = m.robot.compose({arm: there.trajectory.q[-1]}, base=q)
+    back = m.planner.plan(PlanRequest(arm, q_there, q_goal=m.home[arm], seed=0))
+    assert back.success, back.reason
+    be.start(there.trajectory)
+    runner = ScriptRunner(m, Script([Move([back.trajectory], label="back")]))
+    assert runner.advance() is Status.RUNNING and not runner._started  # waits: the arm is busy
+    t_end = be.time_s + there.trajectory.duration
+    while not runner._started:
+        be.step()
+        assert runner.advance() is Status.RUNNING
+    assert be.time_s >= t_end - 1e-9  # started once the first motion had ended
+    while (status := runner.advance()) is Status.RUNNING:
+        be.step()
+    assert status is Status.SUCCESS, runner.reason
+    assert m.at_home(arm)
+    m.close()
