@@ -422,13 +422,6 @@ def handoff_point(mission, arm: str, moves: list[Trajectory], attached=None) -> 
     return out
 
 
-def past_handoff(runner: "ScriptRunner", handoff: tuple[int, float]) -> bool:
-    """Whether ``runner`` has got to ``handoff`` (see :func:`handoff_point`)."""
-    k, t = handoff
-    elapsed = runner.move_elapsed(runner.mission.backend.time_s)
-    return runner.index > k or (runner.index == k and elapsed is not None and elapsed >= t - 1e-9)
-
-
 class ScriptLeaf(JobLeaf):
     """Plans a :class:`Script` in :meth:`compute`, then runs it; :meth:`done` / :meth:`failed` are the
     hooks for what the leaf logs and returns."""
@@ -453,6 +446,24 @@ class ScriptLeaf(JobLeaf):
         if status is Status.SUCCESS:
             return self.done(self._runner.script)
         return self.failed(self._runner.script, self._runner.reason)
+
+    def handoff_due(self, status: Status) -> bool:
+        """Whether the script, still running (``status``), has got to the point its ``data["handoff"]``
+        names (see :func:`handoff_point`; None or absent: it never goes on in the background)."""
+        r = self._runner
+        handoff = r.script.data.get("handoff") if r is not None else None
+        if status is not Status.RUNNING or handoff is None:
+            return False
+        k, t = handoff
+        elapsed = r.move_elapsed(self.mission.backend.time_s)
+        return r.index > k or (r.index == k and elapsed is not None and elapsed >= t - 1e-9)
+
+    def to_background(self, arm: str, on_done: Callable[[bool, str], None], **kw) -> Status:
+        """Hand the rest of the script (``arm``'s) to the background (:class:`Background`, with ``kw``):
+        the mission advances it from now on and calls ``on_done``; the leaf succeeds."""
+        self._runner.background = True
+        self.mission.run_in_background(Background(arm, self._runner, on_done, **kw))
+        return Status.SUCCESS
 
     def plan_failed(self, script: Script, stage: str, reason: str) -> Status:
         return self.fail(stage, reason)

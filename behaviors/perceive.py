@@ -8,7 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import Background, JobLeaf, MissionLeaf, Move, Script, ScriptLeaf, handoff_point, past_handoff
+from behaviors.base import JobLeaf, MissionLeaf, Move, Script, ScriptLeaf, handoff_point
 from behaviors.select import with_bin_piles
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest, PlanStatus
@@ -109,13 +109,9 @@ class Retract(ScriptLeaf):
 
     def update(self) -> Status:
         status = super().update()
-        r = self._runner
-        if status is not Status.RUNNING or r is None or r.script.data.get("handoff") is None:
+        if not self.handoff_due(status):
             return status
-        if not past_handoff(r, r.script.data["handoff"]):
-            return status
-        m, arm = self.mission, r.script.data["arm"]
-        r.background = True
+        m, arm = self.mission, self._runner.script.data["arm"]
         t_handoff = m.backend.time_s
 
         def on_done(ok: bool, reason: str) -> None:
@@ -125,9 +121,8 @@ class Retract(ScriptLeaf):
                 m.log.emit("failure", stage=self.stage, reason=f"{arm} arm: {reason}", leaf=self.name,
                            background_s=round(m.backend.time_s - t_handoff, 3))
 
-        m.run_in_background(Background(arm, r, on_done))
         self.feedback_message = f"the {arm} arm goes on home in the background"
-        return Status.SUCCESS
+        return self.to_background(arm, on_done)
 
     def _escape(self, arm: str, q: np.ndarray, cloud):
         """A slow joint move from ``q`` (full configuration) to the first configuration clear of

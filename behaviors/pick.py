@@ -14,8 +14,8 @@ import time
 import numpy as np
 from py_trees.common import Status
 
-from behaviors.base import (Background, Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait,
-                            handoff_point, past_handoff)
+from behaviors.base import (Check, LetGo, MissionLeaf, Move, Planned, Script, ScriptLeaf, Together, ToolCommand, Wait,
+                            handoff_point)
 from behaviors.select import SHORT_LIFT_FRACTION, preopen_width, tool_over_bin
 from planning.collision_world import AllowedRegion
 from planning.motion import PlanRequest
@@ -437,25 +437,18 @@ class Place(ScriptLeaf):
 
     def update(self) -> Status:
         status = super().update()
-        r = self._runner
-        if status is not Status.RUNNING or r is None or r.script.data.get("handoff") is None:
-            return status
-        m, a = self.mission, self.mission.action
-        if not past_handoff(r, r.script.data["handoff"]):
+        if not self.handoff_due(status):
             return status
         # Out of the camera's view for good: the rest of the carry goes on while the tree moves on.
-        r.background = True
-        watch = r.script.data["watch"]
-
+        m, a = self.mission, self.mission.action
         t_handoff = m.backend.time_s
 
         def on_done(ok: bool, reason: str) -> None:
             self._background_done(a, ok, reason, m.backend.time_s - t_handoff)
 
-        watch.background = True
-        m.run_in_background(Background(a.arm, r, on_done, attached=a.attached, attempt_open=lambda: not a.logged))
+        self._runner.script.data["watch"].background = True
         self.feedback_message = "the rest of the carry goes on in the background"
-        return Status.SUCCESS
+        return self.to_background(a.arm, on_done, attached=a.attached, attempt_open=lambda: not a.logged)
 
     def _background_done(self, a, ok: bool, reason: str, background_s: float) -> None:
         """A carry handed to the background has ended, ``background_s`` [s] after: log the place, or fail
