@@ -11,7 +11,7 @@ push serves, GiveUp gives the object up.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from py_trees.common import Status
@@ -40,6 +40,8 @@ def preopen_width(mission, arm: str, width: float) -> float:
 
 #: the Lift leaf's shortest lift, as a fraction of ``mission.lift_height`` (also what selection checks)
 SHORT_LIFT_FRACTION = 0.6
+#: [m] A push stroke cut short stops this far before where the arm could no longer follow it.
+CUT_MARGIN = 0.005
 
 
 @dataclass
@@ -351,7 +353,10 @@ def props_instance(props, candidate) -> int:
 
 
 class SelectPush(JobLeaf):
-    """Plan a push for the wanted object (or, failing that, any object that needs one)."""
+    """Plan a push for the wanted object (or, failing that, any object that needs one). A stroke the
+    arm can follow only part of the way (its IK loses the line near the reach limit, or the line runs
+    into something) is cut short of there when the object still moves ``mission.push_min_motion``:
+    a shorter push, and a second one may follow."""
 
     job_stage = "selection"
 
@@ -399,6 +404,14 @@ class SelectPush(JobLeaf):
                 if push.success:
                     break
                 tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
+                cut = self._cut_stroke(prop, push)
+                if cut is not None:
+                    push = m.plan(PlanRequest(arm, q1, stroke=cut.T_end[:3, 3] - cut.T_start[:3, 3], cloud=cloud, allow=band,
+                                              speed=cfg.push_speed, seed=m.seed), "push-stroke")
+                    if push.success:
+                        tried[-1].update(ok=True, reason=f"stroke cut to {cut.stroke + m.cfg.proposals.push.protect_distance:.3f} m")
+                        prop = cut
+                        break
             if down is None or not down.success or push is None or not push.success:
                 continue
             q2 = m.robot.compose({arm: push.trajectory.q[-1]}, q)
@@ -407,6 +420,23 @@ class SelectPush(JobLeaf):
             trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
             return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs), tried
         return None, tried
+
+    def _cut_stroke(self, prop, failed):
+        """The push ``prop`` with its stroke cut short of where the arm could no longer follow it
+        (``failed.line_followed``, less a 5 mm margin), when the object still moves
+        ``mission.push_min_motion`` [m]; else None."""
+        m = self.mission
+        keep = m.cfg.mission.push_min_motion
+        protect = m.cfg.proposals.push.protect_distance
+        travel = failed.line_followed - CUT_MARGIN
+        if keep <= 0.0 or travel - protect < keep:
+            return None
+        full = float(np.linalg.norm(prop.T_end[:3, 3] - prop.T_start[:3, 3]))
+        if travel >= full:
+            return None
+        T_end = prop.T_start.copy()
+        T_end[:3, 3] += (travel / full) * (prop.T_end[:3, 3] - prop.T_start[:3, 3])
+        return replace(prop, T_end=T_end, stroke=travel - protect, reaches=False)
 
     def _reach_knowing_failures(self):
         m = self.mission

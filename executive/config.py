@@ -1209,7 +1209,8 @@ class PushProposalConfig:
     overshoot: float  # [m] pushed this much farther than the first length that reaches
     direction_offsets_deg: tuple[float, ...]  # [deg] tried turns of the direction toward the centre
     band_directions: bool  # also try pushing straight toward the picking arm's side (world +-y)
-    tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down; tilted leans away from the shoulder)
+    tilts_deg: tuple[float, ...]  # [deg] tool tilts tried (0 = top down)
+    tilt_leans: tuple[str, ...]  # how a tilted tool leans, in the order tried: shoulder (its top toward the shoulder) | stroke (its tip ahead along the push)
     path_clearance: float  # [m] the swept tool and object must stay this far from other instances
     plough_factor: float  # [-] score factor of a push that shoves neighbours along (0: never proposed)
     max_setback: float  # [m] a tool start that would come down on a neighbour moves back behind it, at most this far (a shove; 0: never)
@@ -1228,6 +1229,8 @@ class PushProposalConfig:
         _check(0.0 <= self.overshoot <= 0.2, "overshoot", f"must be in [0, 0.2] m, got {self.overshoot}")
         _check(len(self.direction_offsets_deg) >= 1 and all(abs(a) <= 90.0 for a in self.direction_offsets_deg), "direction_offsets_deg", "needs 1 or more angles in [-90, 90] deg")
         _check(len(self.tilts_deg) >= 1 and all(0.0 <= t <= 75.0 for t in self.tilts_deg), "tilts_deg", "needs 1 or more tilts in [0, 75] deg")
+        _check(len(self.tilt_leans) >= 1 and all(v in ("shoulder", "stroke") for v in self.tilt_leans), "tilt_leans",
+               f"needs 1 or more of shoulder, stroke, got {list(self.tilt_leans)}")
         _check(0.0 <= self.path_clearance <= 0.05, "path_clearance", f"must be in [0, 0.05] m, got {self.path_clearance}")
         _check(0.0 <= self.table_margin <= 0.1, "table_margin", f"must be in [0, 0.1] m, got {self.table_margin}")
         _check(1 <= self.top_k_reach <= 100, "top_k_reach", f"must be in [1, 100], got {self.top_k_reach}")
@@ -1335,6 +1338,7 @@ class MissionConfig:
     push_start_solutions: int  # IK solutions of a push's start tried until the stroke can be followed
     push_approach: float  # [m] the tool comes down onto the push start from this high
     push_retreat: float  # [m] lift after a push stroke
+    push_min_motion: float  # [m] a stroke the arm can follow only part of the way is cut there if the object still moves this far (0: never cut)
     retreat_height: float  # [m] lift after a failed attempt
     track_radius: float  # [m] an instance within this of a remembered object (xy) is that object
     release_opening: float  # [m] the gripper's release opens this much wider than the held object
@@ -1376,6 +1380,7 @@ class MissionConfig:
         _check(1 <= self.max_push_candidates <= 50, "max_push_candidates", f"must be in [1, 50], got {self.max_push_candidates}")
         _check(0 <= self.max_pushes_per_object <= 10, "max_pushes_per_object", f"must be in [0, 10], got {self.max_pushes_per_object}")
         _check(1 <= self.push_start_solutions <= 20, "push_start_solutions", f"must be in [1, 20], got {self.push_start_solutions}")
+        _check(0.0 <= self.push_min_motion <= 0.3, "push_min_motion", f"must be in [0, 0.3] m, got {self.push_min_motion}")
         _check(0.01 <= self.held_radius <= 0.3, "held_radius", f"must be in [0.01, 0.3] m, got {self.held_radius}")
         _check(0.005 <= self.track_radius <= 0.2, "track_radius", f"must be in [0.005, 0.2] m, got {self.track_radius}")
         _check(0.01 <= self.settle_interval_s <= 2.0, "settle_interval_s", f"must be in [0.01, 2] s, got {self.settle_interval_s}")

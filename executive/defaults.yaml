@@ -243,6 +243,7 @@ proposals:
     direction_offsets_deg: [0.0, -20.0, 20.0, -40.0, 40.0]
     band_directions: true
     tilts_deg: [0.0, 30.0]
+    tilt_leans: [shoulder, stroke]  # a tilted tool's top toward the shoulder (reach), else its tip ahead along the push (the housing trails)
     path_clearance: 0.005          # [m]
     plough_factor: 0.3             # score factor of a push that shoves neighbours along (0: such pushes are never proposed)
     max_setback: 0.06              # [m] a tool start on a neighbour moves back behind it (in 1 cm steps), at most this far: the push shoves that neighbour along (scored by plough_factor; 0: never)
@@ -303,6 +304,7 @@ mission:
   push_start_solutions: 3          # IK solutions of a push's start tried until the stroke can be followed
   push_approach: 0.05              # [m]
   push_retreat: 0.06               # [m]
+  push_min_motion: 0.04            # [m] a stroke the arm cannot follow to its end (IK loses the line, or it runs into something) is cut where it is still free, if the object still moves this far (0: never)
   retreat_height: 0.08             # [m]
   track_radius: 0.04               # [m]
   release_opening: 0.015          # [m] the gripper's release opens this much wider than the object (not all the way: the next approach opens the fingers on the way)

@@ -19,8 +19,15 @@ the paper is built from the segmentation:
   other instance (no ploughing into neighbours) and the object inside the table; in clutter where no
   direction is clear, a push that shoves neighbours along (they too staying on the table) is
   proposed with its score times ``plough_factor`` (0: never);
-* the pushing arm must reach the tool poses at the start, middle and end of the stroke (top-down or
-  tilted away from its shoulder by ``tilts_deg``).
+* the pushing arm must reach the tool poses at the start, middle and end of the stroke, top-down or
+  tilted by ``tilts_deg``, each tilt leaning as ``tilt_leans`` lists: ``shoulder`` (the tool's top
+  toward the arm's shoulder: farther reach) or ``stroke`` (the tip ahead of the top along the push:
+  the housing trails over the ground the tool has come from); the first reachable pose whose housing
+  clears the scene is kept. The housing (a cylinder about the tool axis) should stay
+  ``path_clearance`` clear of the pushed object when the tip meets it, the tool riding higher (up
+  to half the object's height) where a tall object needs it, and of every other instance along the
+  stroke: a housing over a tall object presses on its top. Where no reachable pose keeps it clear,
+  the least tilted reachable one at the push height is proposed as a shove (below).
 
 Image form ``(x, y, theta, d)``: start pixel, direction in the image [rad] and length [px]; world form
 ``(x1, y1, x2, y2)``: the tool's start and end on the table [m]. Reach is the injected
@@ -53,14 +60,16 @@ _PER_INSTANCE = 3
 @dataclass(frozen=True)
 class PushTool:
     """A tool as a pusher, in its TCP frame [m]: ``tip`` points that can be lowest (k, 3), the
-    horizontal half-width of the tip (``half_width``), and the housing behind it (``housing_radius``
-    from ``housing_z`` back, along -z of the TCP)."""
+    horizontal half-width of the tip (``half_width``), and the housing behind it (a cylinder of
+    ``housing_radius`` about the tool axis from ``housing_z`` back by ``housing_height``, along -z of
+    the TCP)."""
 
     kind: str
     tip: np.ndarray
     half_width: float
     housing_radius: float
     housing_z: float
+    housing_height: float
 
 
 def push_tool(kind: str, gripper: GripperGeometry, suction: SuctionGeometry) -> PushTool:
@@ -68,10 +77,11 @@ def push_tool(kind: str, gripper: GripperGeometry, suction: SuctionGeometry) -> 
     if kind == "gripper":
         tip = gripper.tip_corners(0.0)
         half = float(max(gripper.pad_half_width, gripper.pad_thickness))
-        return PushTool(kind, tip, half, float(np.hypot(*gripper.housing_half)), gripper.palm_z)
+        return PushTool(kind, tip, half, float(np.hypot(*gripper.housing_half)), gripper.palm_z, gripper.housing_height)
     phi = np.linspace(0, 2 * np.pi, 16, endpoint=False)
     rim = np.column_stack([suction.cup_radius * np.cos(phi), suction.cup_radius * np.sin(phi), np.zeros_like(phi)])
-    return PushTool(kind, rim, suction.cup_radius, suction.housing_radius, -(suction.cup_height + suction.tube_length))
+    return PushTool(kind, rim, suction.cup_radius, suction.housing_radius, -(suction.cup_height + suction.tube_length),
+                    suction.housing_height)
 
 
 def shoulder_xy(arm: str) -> np.ndarray:
@@ -103,15 +113,22 @@ class PushProposal:
         return (float(self.T_start[0, 3]), float(self.T_start[1, 3]), float(self.T_end[0, 3]), float(self.T_end[1, 3]))
 
 
+#: How a tilted push tool leans: its top toward the arm's shoulder, or its tip ahead along the stroke.
+TILT_LEANS = ("shoulder", "stroke")
+
+
 def push_frames(start_xy: np.ndarray, end_xy: np.ndarray, direction: np.ndarray, tool: PushTool, tilt: float,
-                arm: str, table_z: float, height: float, n: int = 3) -> np.ndarray:
-    """TCP poses (n, 4, 4) along a stroke: TCP x along the push, z down tilted by ``tilt`` [rad] away from
-    the arm's shoulder, and the tool's lowest point ``height`` [m] above the table."""
+                arm: str, table_z: float, height: float, n: int = 3, lean: str = "shoulder") -> np.ndarray:
+    """TCP poses (n, 4, 4) along a stroke: TCP x along the push, z down tilted by ``tilt`` [rad] (the tip
+    away from the arm's shoulder, ``lean="shoulder"``, or ahead along ``direction``, ``lean="stroke"``),
+    and the tool's lowest point ``height`` [m] above the table."""
+    if lean not in TILT_LEANS:
+        raise ValueError(f"unknown tilt lean {lean!r}; valid: {', '.join(TILT_LEANS)}")
     s = np.linspace(0.0, 1.0, n)
     xy = start_xy[None] + s[:, None] * (end_xy - start_xy)[None]
     out = np.zeros((n, 4, 4))
     for i, p in enumerate(xy):
-        away = normalize(p - shoulder_xy(arm))
+        away = normalize(p - shoulder_xy(arm)) if lean == "shoulder" else np.asarray(direction[:2], float)
         z = np.array([np.sin(tilt) * away[0], np.sin(tilt) * away[1], -np.cos(tilt)])
         x = np.array([direction[0], direction[1], 0.0])
         x = normalize(x - (x @ z) * z)
@@ -164,6 +181,7 @@ def propose_pushes(
         own = np.asarray(inst.points, dtype=int)
         c = np.asarray(inst.centroid, dtype=float)[:2]
         h_push = push_height(heights[own], cfg)
+        h_top = _object_top(heights[own], cfg)
         others = obstacle.copy()
         others[own] = False
         other_xy, other_h = pts[others, :2], heights[others]
@@ -199,18 +217,30 @@ def propose_pushes(
                     tool_ploughs = _tool_hits(other_xy, other_h, c, u, start, end, tool, cfg, h_push)
                     if tool_ploughs and cfg.plough_factor <= 0.0:
                         continue
-                    for tilt in np.radians(cfg.tilts_deg):
-                        T = push_frames(start, end, u, tool, float(tilt), arm, table_z, h_push)
-                        if not np.all(reachable(arm, T)):
-                            continue
-                        score = float(np.cos(np.radians(offset)) * (1.0 - 0.5 * stroke / cfg.max_stroke))
-                        score *= 1.0 if reaches else _NO_REACH_FACTOR
-                        if ploughed.any() or tool_ploughs:
-                            score *= cfg.plough_factor
-                        image = _image_form(project, start, end, table_z + h_push) if project else None
-                        cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
-                        shoves.append(bool(ploughed.any() or tool_ploughs))
-                        break  # the least tilted reachable pose for this arm
+                    # The least tilted reachable pose whose housing keeps clear; failing that, the least
+                    # tilted reachable one at the push height, as a shove (its housing touches).
+                    T = touching = None
+                    for tilt, lean in _tilt_options(cfg):
+                        Tc = _frames_clear_of_object(pts[own], start, end, u, tool, tilt, lean, arm, table_z, h_push,
+                                                     h_top, cfg)
+                        if Tc is not None and np.all(reachable(arm, Tc)) and not _housing_hits_others(pts[others], Tc[0], Tc[-1], u, tool, cfg):
+                            T = Tc
+                            break
+                        if touching is None:
+                            Tt = push_frames(start, end, u, tool, tilt, arm, table_z, h_push, lean=lean)
+                            touching = Tt if np.all(reachable(arm, Tt)) else None
+                    presses = T is None
+                    T = touching if presses else T
+                    if T is None or (presses and cfg.plough_factor <= 0.0):
+                        continue
+                    shove = bool(ploughed.any() or tool_ploughs or presses)
+                    score = float(np.cos(np.radians(offset)) * (1.0 - 0.5 * stroke / cfg.max_stroke))
+                    score *= 1.0 if reaches else _NO_REACH_FACTOR
+                    if shove:
+                        score *= cfg.plough_factor
+                    image = _image_form(project, start, end, table_z + h_push) if project else None
+                    cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
+                    shoves.append(shove)
         if not all(shoves):  # a clean push exists: no shoving
             cands = [p for p, sh in zip(cands, shoves) if not sh]
         cands.sort(key=lambda p: -p.score)
@@ -218,12 +248,75 @@ def propose_pushes(
     return out
 
 
+def _tilt_options(cfg: PushProposalConfig):
+    """(tilt [rad], lean) pairs in the order tried: least tilted first; a tilt of 0 leans no way."""
+    for tilt in cfg.tilts_deg:
+        for lean in (("shoulder",) if tilt == 0.0 else cfg.tilt_leans):
+            yield float(np.radians(tilt)), lean
+
+
+def _in_housing(points: np.ndarray, T_world_tcp: np.ndarray, tool: PushTool, clearance: float) -> np.ndarray:
+    """(N,) bool: world ``points`` [m] within ``clearance`` of the tool's housing cylinder, the TCP at
+    ``T_world_tcp``."""
+    local = (np.asarray(points, float) - T_world_tcp[:3, 3]) @ T_world_tcp[:3, :3]
+    axial = local[:, 2]
+    radial = np.hypot(local[:, 0], local[:, 1])
+    top, bottom = tool.housing_z - tool.housing_height, tool.housing_z
+    return (axial >= top - clearance) & (axial <= bottom + clearance) & (radial <= tool.housing_radius + clearance)
+
+
+def _frames_clear_of_object(own, start, end, u, tool: PushTool, tilt: float, lean: str, arm: str, table_z: float,
+                            height: float, top: float, cfg: PushProposalConfig) -> np.ndarray | None:
+    """The stroke's TCP poses (3, 4, 4) with the tool's lowest point ``height`` [m] over the table, or
+    raised in 2 mm steps up to half the object's height ``top`` [m] until the housing stays
+    ``path_clearance`` clear of the object (world points ``own`` [m]) when the tip meets it (the start
+    moved on by the protecting distance). None when no such height is found: the housing would press
+    on the object's top."""
+    lift = max(height, 0.5 * top)
+    for h in np.arange(height, lift + 1e-9, 0.002) if lift > height else (height,):
+        T = push_frames(start, end, u, tool, tilt, arm, table_z, float(h), lean=lean)
+        contact = T[0].copy()
+        contact[:2, 3] += cfg.protect_distance * np.asarray(u[:2], float)
+        if len(own) == 0 or not np.any(_in_housing(own, contact, tool, cfg.path_clearance)):
+            return T
+    return None
+
+
+def _housing_hits_others(others: np.ndarray, T_start: np.ndarray, T_end: np.ndarray, u: np.ndarray,
+                         tool: PushTool, cfg: PushProposalConfig) -> bool:
+    """Does the housing come within ``path_clearance`` of any ``others`` (world points [m]) along the
+    stroke (sampled every centimetre)? The housing's tilt is the start pose's (the stroke keeps it
+    within a few degrees)."""
+    if len(others) == 0:
+        return False
+    cl = cfg.path_clearance
+    length = float(np.linalg.norm(T_end[:2, 3] - T_start[:2, 3]))
+    # Only points near the swept housing can be in it: a cheap horizontal prefilter.
+    reach = tool.housing_radius + tool.housing_height - tool.housing_z + cl
+    rel = others[:, :2] - T_start[:2, 3]
+    s = rel @ u[:2]
+    r = np.abs(rel @ np.array([-u[1], u[0]]))
+    near = others[(s >= -reach) & (s <= length + reach) & (r <= reach)]
+    if len(near) == 0:
+        return False
+    for d in np.linspace(0.0, length, max(2, int(np.ceil(length / 0.01)) + 1)):
+        T = np.array(T_start, dtype=float)
+        T[:2, 3] += d * np.asarray(u[:2], float)
+        if np.any(_in_housing(near, T, tool, cl)):
+            return True
+    return False
+
+
+def _object_top(heights: np.ndarray, cfg: PushProposalConfig) -> float:
+    """[m] An object's observed height over the table (its points' 95th percentile, against a stray point)."""
+    return float(np.percentile(heights, 95)) if len(heights) else cfg.height
+
+
 def push_height(heights: np.ndarray, cfg: PushProposalConfig) -> float:
     """[m] The tool's lowest point above the table when pushing an object whose points stand
     ``heights`` [m] above it: half the object's observed height (its 95th percentile, against a stray
     high point), between ``cfg.min_height`` and ``cfg.height``."""
-    top = float(np.percentile(heights, 95)) if len(heights) else cfg.height
-    return float(np.clip(0.5 * top, cfg.min_height, cfg.height))
+    return float(np.clip(0.5 * _object_top(heights, cfg), cfg.min_height, cfg.height))
 
 
 def _directions(c: np.ndarray, centre: np.ndarray, target_arm: str, cfg: PushProposalConfig):

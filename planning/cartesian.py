@@ -44,6 +44,7 @@ class LineResult:
     length: float = 0.0  # [m]
     time_s: float = 0.0  # [s] wall time
     tracks: int = 0  # local IK descents spent
+    followed: float = 0.0  # [m] how far from the start the IK followed the line (its length on success)
 
 
 def _pose_at(T_start: np.ndarray, T_end: np.ndarray, s: float, slerp) -> np.ndarray:
@@ -82,7 +83,8 @@ def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: flo
     while pending:
         if tracks >= budget:
             return LineResult(False, None, None, f"line IK over its budget of {budget} descents "
-                              f"{s_done * length:.3f} m along it", length, time.perf_counter() - t0, tracks)
+                              f"{s_done * length:.3f} m along it", length, time.perf_counter() - t0, tracks,
+                              s_done * length)
         s_next = pending[-1]
         q_next, ok = ik.track(_pose_at(T_start, T_end, s_next, slerp), q, q_full)
         tracks += 1
@@ -100,22 +102,29 @@ def tool_line(ik: RestartingIK, q_full: np.ndarray, T_end: np.ndarray, step: flo
             at = s_next * length
             if not ok:
                 return LineResult(False, None, None, f"IK lost the line {at:.3f} m along it", length,
-                                  time.perf_counter() - t0, tracks)
+                                  time.perf_counter() - t0, tracks, s_done * length)
             jump = float(np.max(np.abs(q_next - q)))
             return LineResult(False, None, None, f"joints jump {jump:.2f} rad {at:.3f} m along the line "
-                              f"(the arm would leave it)", length, time.perf_counter() - t0, tracks)
+                              f"(the arm would leave it)", length, time.perf_counter() - t0, tracks, s_done * length)
         pending.append(0.5 * (s_done + s_next))
-    return LineResult(True, np.array(out), np.array(params) * length, "", length, time.perf_counter() - t0, tracks)
+    return LineResult(True, np.array(out), np.array(params) * length, "", length, time.perf_counter() - t0, tracks, length)
 
 
 def check_line(q_base: np.ndarray, waypoints: np.ndarray, distances: np.ndarray,
                checker_at: Callable[[float], ArmChecker], resolution: float) -> str:
     """'' when every joint segment between waypoints is free with the checker for its distance along the line,
     else the reason. ``checker_at(d)`` gives the checker for a segment ending ``d`` [m] from the line's start."""
+    return first_blocked(q_base, waypoints, distances, checker_at, resolution)[1]
+
+
+def first_blocked(q_base: np.ndarray, waypoints: np.ndarray, distances: np.ndarray,
+                  checker_at: Callable[[float], ArmChecker], resolution: float) -> tuple[int, str]:
+    """(index of the first waypoint that is in collision or that the segment to it is, the reason), or
+    (-1, '') when the whole line is free (see :func:`check_line`)."""
     for k in range(len(waypoints)):
         checker = checker_at(float(distances[k]))
         if not checker.arm_state_valid(q_base, waypoints[k]):
-            return f"line in collision {distances[k]:.3f} m along it"
+            return k, f"line in collision {distances[k]:.3f} m along it"
         if k > 0 and not checker.segment_valid(q_base, waypoints[k - 1], waypoints[k], resolution):
-            return f"line in collision between {distances[k - 1]:.3f} and {distances[k]:.3f} m along it"
-    return ""
+            return k, f"line in collision between {distances[k - 1]:.3f} and {distances[k]:.3f} m along it"
+    return -1, ""

@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from executive.config import PgsConfig
-from planning.cartesian import check_line, tool_line
+from planning.cartesian import check_line, first_blocked, tool_line
 from planning.collision_world import AllowedRegion, ArmChecker, AttachedObject, CollisionWorld, UprightChecker, ZonedChecker
 from planning.ik import RestartingIK, make_ik_solver
 from planning.ik.result import IKResult, IKStatus
@@ -186,6 +186,7 @@ class PlanResult:
     ik: IKResult | None = field(default=None, repr=False)
     timings_ms: dict = field(default_factory=dict)
     optimal_duration: float = 0.0  # [s] the timing's continuous duration before sampling
+    line_followed: float = 0.0  # [m] a stroke that failed: how far from its start the arm can follow it, free
 
     @property
     def success(self) -> bool:
@@ -406,7 +407,7 @@ class MotionPlanner:
         c = cfg.planning.cartesian
         line = tool_line(ik, q_start, T1, c.step, c.max_joint_step)
         if not line.success:
-            return _fail(PlanStatus.LINE_FAILED, "ik", f"stroke: {line.reason}", {})
+            return _fail(PlanStatus.LINE_FAILED, "ik", f"stroke: {line.reason}", {}, line_followed=line.followed)
         keep = reduce_waypoints(line.waypoints, REDUCE_FRACTION * cfg.planning.timing.max_deviation, return_index=True)
         W, dist = line.waypoints[keep], line.distances[keep]
         near = self._near_checker(request, world, transit, T0[:3, 3])
@@ -415,9 +416,11 @@ class MotionPlanner:
         else:
             until = cfg.planning.collision.allow_distance
             checker_at = lambda d: near if d <= until else transit  # noqa: E731 (a lift: departure allowed)
-        why = check_line(q_start, W, dist, checker_at, cfg.planning.planner.resolution)
+        k, why = first_blocked(q_start, W, dist, checker_at, cfg.planning.planner.resolution)
         if why:  # the arm joints at the line's end (on the start's branch) are a goal for a free path
-            return _fail(PlanStatus.LINE_FAILED, "plan", f"stroke: {why}", {}, q_goal=W[-1].copy(), T_world_tcp=T1)
+            followed = float(dist[k - 1]) if k > 0 else 0.0
+            return _fail(PlanStatus.LINE_FAILED, "plan", f"stroke: {why}", {}, q_goal=W[-1].copy(), T_world_tcp=T1,
+                         line_followed=followed)
         return W, T1
 
     def _time(self, request, waypoints, world, transit, q_start, T_goal):

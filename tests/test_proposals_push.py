@@ -169,3 +169,80 @@ def test_a_start_on_a_neighbour_moves_behind_it_and_shoves_it(cfg, scorer):
         travel = np.linalg.norm(end - start)
         assert pcfg.protect_distance + p.stroke < travel <= pcfg.protect_distance + p.stroke + pcfg.max_setback + 1e-9
         assert p.score <= pcfg.plough_factor + 1e-9
+
+
+def _housing_clearance(push, points, tool, protect):
+    """[m] Smallest axial gap between the tool's housing cylinder and the ``points`` under it, the tip
+    where it meets the object (the start moved on by the protecting distance); inf when none is under it."""
+    T = push.T_start.copy()
+    T[:2, 3] += protect * push.direction
+    local = (points - T[:3, 3]) @ T[:3, :3]
+    under = np.hypot(local[:, 0], local[:, 1]) <= tool.housing_radius
+    return float(np.min(local[under, 2] - tool.housing_z)) if under.any() else np.inf
+
+
+def test_a_tall_object_is_pushed_with_the_housing_clear_of_its_top(cfg, scorer):
+    """A 6 cm post (grasp only: the cup overhangs it) where only the suction arm reaches: at the 4 mm
+    push height the housing, 4 cm above the cup, would come down on its top as the tip meets it, so
+    the tool rides higher (below the post's middle) and the housing clears the top."""
+    from perception.push_proposals import push_tool
+
+    post = trimesh.creation.cylinder(radius=0.009, height=0.06, sections=24)
+    post.apply_translation([0.36, 0.42, 0.03])
+    obs = overhead([post])
+    props = scorer.score(obs, reachable=band_reach)
+    assert len(props.suctions) == 0 and len(props.grasps) > 0 and props.pushes
+    tool = push_tool("suction", scorer.gripper, scorer.suction)
+    c = cfg.proposals.push
+    own = obs.points[props.segmentation.instance(props.pushes[0].object).points]
+    for push in props.pushes:
+        assert push.arm == "left"
+        low = push.T_start[2, 3] + float(np.min((tool.tip @ push.T_start[:3, :3].T)[:, 2]))
+        assert c.height + 0.002 - 1e-9 <= low <= 0.03 + 1e-9  # raised, at most to the post's middle
+        assert _housing_clearance(push, own, tool, c.protect_distance) >= c.path_clearance - 1e-9
+
+
+def test_a_tilted_push_tool_leans_toward_the_shoulder_or_along_the_stroke():
+    from perception.push_proposals import TILT_LEANS, push_frames, push_tool, shoulder_xy
+    from perception.tool_geometry import gripper_geometry, suction_geometry
+
+    tool = push_tool("suction", gripper_geometry(), suction_geometry())
+    u = np.array([0.0, -1.0])
+    start, end = np.array([0.30, 0.50]), np.array([0.30, 0.40])
+    for lean in TILT_LEANS:
+        T = push_frames(start, end, u, tool, np.radians(30.0), "left", 0.0, 0.004, lean=lean)
+        z = T[:, :3, 2]
+        assert np.allclose(np.degrees(np.arccos(-z[:, 2])), 30.0)
+        x = T[:, :3, 0]  # along the push, square to the tool axis
+        assert np.allclose(np.einsum("ij,ij->i", x, z), 0.0, atol=1e-9) and np.all(x[:, :2] @ u > 0.8)
+        if lean == "stroke":  # the tip ahead of the top along the push
+            assert np.allclose(z[:, :2] / np.linalg.norm(z[:, :2], axis=1, keepdims=True), u)
+        else:  # the tip away from the shoulder
+            away = (T[:, :2, 3] - shoulder_xy("left"))
+            away /= np.linalg.norm(away, axis=1, keepdims=True)
+            assert np.allclose(z[:, :2] / np.linalg.norm(z[:, :2], axis=1, keepdims=True), away)
+        low = T[:, 2, 3] + np.min(np.einsum("kj,nij->nki", tool.tip, T[:, :3, :3])[..., 2], axis=1)
+        assert np.allclose(low, 0.004)
+    with pytest.raises(ValueError, match="shoulder, stroke"):
+        push_frames(start, end, u, tool, 0.5, "left", 0.0, 0.004, lean="up")
+
+
+def test_a_post_too_tall_for_the_housing_to_clear_is_pushed_as_a_shove(cfg, scorer):
+    """A 12 cm post: at half its height the housing still comes down on its top, tilted it leans on it,
+    so no pose keeps the housing clear; the least tilted reachable pose at the push height is
+    proposed, scored as a shove (times ``plough_factor``)."""
+    from perception.push_proposals import push_tool
+
+    post = trimesh.creation.cylinder(radius=0.009, height=0.12, sections=24)
+    post.apply_translation([0.36, 0.42, 0.06])
+    obs = overhead([post])
+    props = scorer.score(obs, reachable=band_reach)
+    assert len(props.suctions) == 0 and len(props.grasps) > 0 and props.pushes
+    tool = push_tool("suction", scorer.gripper, scorer.suction)
+    c = cfg.proposals.push
+    own = obs.points[props.segmentation.instance(props.pushes[0].object).points]
+    for push in props.pushes:
+        low = push.T_start[2, 3] + float(np.min((tool.tip @ push.T_start[:3, :3].T)[:, 2]))
+        assert low == pytest.approx(c.height, abs=1e-6)
+        assert push.score <= c.plough_factor + 1e-9
+        assert _housing_clearance(push, own, tool, c.protect_distance) < c.path_clearance
