@@ -154,6 +154,7 @@ def propose_pushes(
     table_y: tuple[float, float],
     table_z: float = 0.0,
     project: Callable[[np.ndarray], np.ndarray] | None = None,
+    fixtures: np.ndarray | None = None,
 ) -> list[PushProposal]:
     """Pushes for the instances that need one, best first per instance.
 
@@ -169,12 +170,16 @@ def propose_pushes(
         table_x, table_y: the table's extents [m] (the object must stay on it).
         table_z: the table plane's height [m].
         project: world points (..., 3) -> pixels (..., 2) as (u, v), for the image form.
+        fixtures: (M, 3) world points [m] on fixed obstacles the camera does not see as instances (the
+            drop-off bins' walls, :func:`fixture_points`): no pose whose housing comes near them is
+            proposed, not even as a shove.
     """
     pts = np.asarray(points, dtype=float)
     labels = np.asarray(labels)
     centre = np.asarray(cfg.center if cfg.center is not None else ((table_x[0] + table_x[1]) / 2, (table_y[0] + table_y[1]) / 2))
     obstacle = (labels >= 0) & (heights > 0.0)  # points of instances (noise fragments are not obstacles)
     out: list[PushProposal] = []
+    fixtures = np.zeros((0, 3)) if fixtures is None else np.asarray(fixtures, float).reshape(-1, 3)
     by_id = {inst.id: inst for inst in instances}
     for inst_id, options in pick_options.items():
         inst = by_id[inst_id]
@@ -223,12 +228,14 @@ def propose_pushes(
                     for tilt, lean in _tilt_options(cfg):
                         Tc = _frames_clear_of_object(pts[own], start, end, u, tool, tilt, lean, arm, table_z, h_push,
                                                      h_top, cfg)
-                        if Tc is not None and np.all(reachable(arm, Tc)) and not _housing_hits_others(pts[others], Tc[0], Tc[-1], u, tool, cfg):
+                        if (Tc is not None and np.all(reachable(arm, Tc))
+                                and not _housing_hits_others(np.vstack([pts[others], fixtures]), Tc[0], Tc[-1], u, tool, cfg)):
                             T = Tc
                             break
                         if touching is None:
                             Tt = push_frames(start, end, u, tool, tilt, arm, table_z, h_push, lean=lean)
-                            touching = Tt if np.all(reachable(arm, Tt)) else None
+                            if np.all(reachable(arm, Tt)) and not _housing_hits_others(fixtures, Tt[0], Tt[-1], u, tool, cfg):
+                                touching = Tt
                     presses = T is None
                     T = touching if presses else T
                     if T is None or (presses and cfg.plough_factor <= 0.0):
@@ -246,6 +253,17 @@ def propose_pushes(
         cands.sort(key=lambda p: -p.score)
         out.extend(cands[:_PER_INSTANCE])
     return out
+
+
+def fixture_points(boxes, spacing: float = 0.01) -> np.ndarray:
+    """(M, 3) world points [m] filling ``boxes`` (``(name, centre, half extents)``, e.g. the drop-off
+    bins' walls) on a grid of ``spacing`` [m], each box's faces included."""
+    out = []
+    for _, c, half in boxes:
+        axes = [np.linspace(-h, h, max(2, int(np.ceil(2 * h / spacing)) + 1)) for h in np.asarray(half, float)]
+        g = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        out.append(g + np.asarray(c, float))
+    return np.vstack(out) if out else np.zeros((0, 3))
 
 
 def _tilt_options(cfg: PushProposalConfig):

@@ -35,7 +35,7 @@ from executive.config import PgsConfig
 from perception.grasp_proposals import GraspProposals, propose_grasps
 from perception.normals import estimate_normals
 from perception.observation import Observation
-from perception.push_proposals import PushProposal, propose_pushes, push_tool
+from perception.push_proposals import PushProposal, fixture_points, propose_pushes, push_tool
 from perception.depth_edges import depth_edge_segmentation
 from perception.segmentation import TABLE, Instance, Segmentation, euclidean_segmentation, oracle_segmentation
 from perception.suction_proposals import SuctionProposals, propose_suctions
@@ -197,6 +197,7 @@ class AnalyticScorer(Scorer):
         self.tools = {"left": cfg.robot.tools.left, "right": cfg.robot.tools.right}
         self.gripper = gripper_geometry()
         self.suction = suction_geometry(cfg.robot.suction_cup_radius)
+        self._bin_wall_points: np.ndarray | None = None
 
     def segment(self, obs: Observation) -> Segmentation:
         s = self.pcfg.segmentation
@@ -296,7 +297,16 @@ class AnalyticScorer(Scorer):
         project = obs.project if obs.has_camera else None
         return propose_pushes(obs.points, seg.labels, seg.table_height(obs.points), seg.instances, options, tools, reachable,
                               self.pcfg.push, table.x_range, table.y_range, seg.table_offset / max(seg.table_normal[2], 1e-6),
-                              project)
+                              project, self._bin_walls())
+
+    def _bin_walls(self) -> np.ndarray:
+        """Points [m] filling the drop-off bins' walls (the push tool's housing keeps clear of them)."""
+        if self._bin_wall_points is None:
+            from planning.collision_world import static_boxes
+
+            walls = [b for b in static_boxes(self.cfg) if "_wall" in b[0]]
+            self._bin_wall_points = fixture_points(walls)
+        return self._bin_wall_points
 
 
 def within_lever(suctions: SuctionProposals, seg: Segmentation, max_lever: float) -> SuctionProposals:

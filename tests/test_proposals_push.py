@@ -246,3 +246,24 @@ def test_a_post_too_tall_for_the_housing_to_clear_is_pushed_as_a_shove(cfg, scor
         assert low == pytest.approx(c.height, abs=1e-6)
         assert push.score <= c.plough_factor + 1e-9
         assert _housing_clearance(push, own, tool, c.protect_distance) < c.path_clearance
+
+
+def test_no_push_brings_the_housing_near_a_fixture(cfg, scorer, monkeypatch):
+    """Fixed obstacles the camera does not segment (the drop-off bins' walls) keep the housing away:
+    a small block put where the best push's housing would pass rules that pose out, also as a shove."""
+    from perception.push_proposals import _in_housing, fixture_points, push_tool
+
+    obs = overhead([pen(radius=0.005, length=0.12, xy=(0.36, 0.42), yaw=0.0)])
+    best = scorer.score(obs, reachable=band_reach).pushes[0]
+    tool = push_tool("suction", scorer.gripper, scorer.suction)
+    centre = best.T_start[:3, :3] @ [0.0, 0.0, tool.housing_z - 0.5 * tool.housing_height] + best.T_start[:3, 3]
+    block = fixture_points([("block", centre, np.array([0.01, 0.01, 0.01]))])
+    assert len(block) == 27 and np.allclose(block.min(axis=0), centre - 0.01) and np.allclose(block.max(axis=0), centre + 0.01)
+    monkeypatch.setattr(scorer, "_bin_walls", lambda: block)
+    pushes = scorer.score(obs, reachable=band_reach).pushes
+    for p in pushes:
+        for d in np.linspace(0.0, 1.0, 11):
+            T = p.T_start.copy()
+            T[:3, 3] += d * (p.T_end[:3, 3] - p.T_start[:3, 3])
+            assert not np.any(_in_housing(block, T, tool, cfg.proposals.push.path_clearance))
+    assert not any(np.allclose(p.T_start, best.T_start) for p in pushes)
