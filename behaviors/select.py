@@ -381,7 +381,6 @@ class SelectPush(JobLeaf):
         tried = []
         for prop in pushes[: cfg.max_push_candidates]:
             arm = prop.arm
-            stroke = prop.T_end[:3, 3] - prop.T_start[:3, 3]
             band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
             down = push = None
             # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
@@ -399,15 +398,18 @@ class SelectPush(JobLeaf):
                         continue  # the arm hit something at the start (a bin's wall): the tool turned may not
                     break
                 q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
-                push = m.plan(PlanRequest(arm, q1, stroke=stroke, cloud=cloud, allow=band, speed=cfg.push_speed, seed=m.seed),
-                              "push-stroke")
+
+                def plan_stroke(p, q1=q1, band=band):
+                    return m.plan(PlanRequest(arm, q1, stroke=p.T_end[:3, 3] - p.T_start[:3, 3], cloud=cloud, allow=band,
+                                              speed=cfg.push_speed, seed=m.seed), "push-stroke")
+
+                push = plan_stroke(prop)
                 if push.success:
                     break
                 tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
                 cut = self._cut_stroke(prop, push)
                 if cut is not None:
-                    push = m.plan(PlanRequest(arm, q1, stroke=cut.T_end[:3, 3] - cut.T_start[:3, 3], cloud=cloud, allow=band,
-                                              speed=cfg.push_speed, seed=m.seed), "push-stroke")
+                    push = plan_stroke(cut)
                     if push.success:
                         tried[-1].update(ok=True, reason=f"stroke cut to {cut.stroke + m.cfg.proposals.push.protect_distance:.3f} m")
                         prop = cut

@@ -190,6 +190,8 @@ def propose_pushes(
         others = obstacle.copy()
         others[own] = False
         other_xy, other_h = pts[others, :2], heights[others]
+        own_pts = pts[own]
+        blocking = np.vstack([pts[others], fixtures])  # what the housing must keep clear of along a stroke
         cands: list[PushProposal] = []
         shoves: list[bool] = []  # per candidate: it shoves a neighbour along
         for target_arm, poses in options:
@@ -226,10 +228,10 @@ def propose_pushes(
                     # tilted reachable one at the push height, as a shove (its housing touches).
                     T = touching = None
                     for tilt, lean in _tilt_options(cfg):
-                        Tc = _frames_clear_of_object(pts[own], start, end, u, tool, tilt, lean, arm, table_z, h_push,
+                        Tc = _frames_clear_of_object(own_pts, start, end, u, tool, tilt, lean, arm, table_z, h_push,
                                                      h_top, cfg)
                         if (Tc is not None and np.all(reachable(arm, Tc))
-                                and not _housing_hits_others(np.vstack([pts[others], fixtures]), Tc[0], Tc[-1], u, tool, cfg)):
+                                and not _housing_hits_others(blocking, Tc[0], Tc[-1], u, tool, cfg)):
                             T = Tc
                             break
                         if touching is None:

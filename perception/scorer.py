@@ -197,7 +197,10 @@ class AnalyticScorer(Scorer):
         self.tools = {"left": cfg.robot.tools.left, "right": cfg.robot.tools.right}
         self.gripper = gripper_geometry()
         self.suction = suction_geometry(cfg.robot.suction_cup_radius)
-        self._bin_wall_points: np.ndarray | None = None
+        from planning.collision_world import static_boxes
+
+        # Points filling the drop-off bins' walls: the push tool's housing keeps clear of them.
+        self.bin_wall_points = fixture_points([b for b in static_boxes(cfg) if "_wall" in b[0]])
 
     def segment(self, obs: Observation) -> Segmentation:
         s = self.pcfg.segmentation
@@ -297,16 +300,7 @@ class AnalyticScorer(Scorer):
         project = obs.project if obs.has_camera else None
         return propose_pushes(obs.points, seg.labels, seg.table_height(obs.points), seg.instances, options, tools, reachable,
                               self.pcfg.push, table.x_range, table.y_range, seg.table_offset / max(seg.table_normal[2], 1e-6),
-                              project, self._bin_walls())
-
-    def _bin_walls(self) -> np.ndarray:
-        """Points [m] filling the drop-off bins' walls (the push tool's housing keeps clear of them)."""
-        if self._bin_wall_points is None:
-            from planning.collision_world import static_boxes
-
-            walls = [b for b in static_boxes(self.cfg) if "_wall" in b[0]]
-            self._bin_wall_points = fixture_points(walls)
-        return self._bin_wall_points
+                              project, self.bin_wall_points)
 
 
 def within_lever(suctions: SuctionProposals, seg: Segmentation, max_lever: float) -> SuctionProposals:

@@ -1122,10 +1122,9 @@ def test_a_motion_of_an_arm_still_stopping_waits_for_it():
     m.close()
 
 
-def test_a_push_the_arm_can_follow_only_part_way_is_cut_short(tmp_path):
-    """A push stroke whose line the arm loses 9 cm along it (near its reach) is not given up: SelectPush
-    plans the same stroke cut 5 mm short of there, since the object still moves more than
-    ``mission.push_min_motion``; the push event's tool travel is the cut length."""
+def _pen_mission_with_lost_strokes(tmp_path, followed: float, first_only: bool, max_ticks: int):
+    """A kinematic mission on a pen only the suction arm reaches, whose push strokes are reported lost
+    ``followed`` [m] along (the first only, or every one): the stroke lengths asked for, and the events."""
     import numpy as np
 
     from executive.config import load_config
@@ -1140,17 +1139,26 @@ def test_a_push_the_arm_can_follow_only_part_way_is_cut_short(tmp_path):
     m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
     plan, strokes = m.plan, []
 
-    def first_stroke_is_lost(request, purpose):
+    def stroke_is_lost(request, purpose):
         if purpose == "push-stroke":
             strokes.append(float(np.linalg.norm(request.stroke)))
-            if len(strokes) == 1:
-                return _fail(PlanStatus.LINE_FAILED, "ik", "stroke: IK lost the line 0.090 m along it (test)", {},
-                             line_followed=0.09)
+            if len(strokes) == 1 or not first_only:
+                return _fail(PlanStatus.LINE_FAILED, "ik", f"stroke: IK lost the line {followed:.3f} m along it (test)", {},
+                             line_followed=followed)
         return plan(request, purpose)
 
-    m.plan = first_stroke_is_lost
-    m.run(max_ticks=400)
-    events = read_events(tmp_path / "run" / "mission.jsonl")
+    m.plan = stroke_is_lost
+    m.run(max_ticks=max_ticks)
+    return strokes, read_events(tmp_path / "run" / "mission.jsonl")
+
+
+def test_a_push_the_arm_can_follow_only_part_way_is_cut_short(tmp_path):
+    """A push stroke whose line the arm loses 9 cm along it (near its reach) is not given up: SelectPush
+    plans the same stroke cut 5 mm short of there, since the object still moves more than
+    ``mission.push_min_motion``; the push event's tool travel is the cut length."""
+    import numpy as np
+
+    strokes, events = _pen_mission_with_lost_strokes(tmp_path, 0.09, first_only=True, max_ticks=400)
     pushes = [e for e in events if e["event"] == "select" and e.get("action") == "push"]
     assert pushes and len(strokes) >= 2 and strokes[0] > 0.09
     assert strokes[1] == pytest.approx(0.085, abs=1e-6)
@@ -1162,29 +1170,6 @@ def test_a_push_the_arm_can_follow_only_part_way_is_cut_short(tmp_path):
 def test_a_push_lost_before_the_object_would_move_far_is_not_cut(tmp_path):
     """Lost 5 cm along, the object would move 2.5 cm (the tool first closes the 2 cm protecting gap):
     less than ``mission.push_min_motion``, so that stroke is not cut and the push is not taken."""
-    import numpy as np
-
-    from executive.config import load_config
-    from executive.mission import Mission
-    from planning.motion import PlanStatus, _fail
-    from robot.scene import load_scene
-
-    scene = tmp_path / "pen.yaml"
-    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
-                     " pose: {xyz: [0.36, 0.42, 0.005], rpy: [0, 1.5708, 0]}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
-    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
-    plan, strokes = m.plan, []
-
-    def every_stroke_is_lost(request, purpose):
-        if purpose == "push-stroke":
-            strokes.append(float(np.linalg.norm(request.stroke)))
-            return _fail(PlanStatus.LINE_FAILED, "ik", "stroke: IK lost the line 0.050 m along it (test)", {},
-                         line_followed=0.05)
-        return plan(request, purpose)
-
-    m.plan = every_stroke_is_lost
-    m.run(max_ticks=200)
-    events = read_events(tmp_path / "run" / "mission.jsonl")
+    strokes, events = _pen_mission_with_lost_strokes(tmp_path, 0.05, first_only=False, max_ticks=200)
     assert strokes and all(s > 0.05 for s in strokes)  # never a cut one
     assert not any(e["event"] == "push" for e in events)

@@ -181,23 +181,30 @@ def _housing_clearance(push, points, tool, protect):
     return float(np.min(local[under, 2] - tool.housing_z)) if under.any() else np.inf
 
 
-def test_a_tall_object_is_pushed_with_the_housing_clear_of_its_top(cfg, scorer):
-    """A 6 cm post (grasp only: the cup overhangs it) where only the suction arm reaches: at the 4 mm
-    push height the housing, 4 cm above the cup, would come down on its top as the tip meets it, so
-    the tool rides higher (below the post's middle) and the housing clears the top."""
+def _post_pushes(scorer, height):
+    """A grasp-only post (9 mm radius: the cup overhangs it) ``height`` [m] tall where only the suction arm
+    reaches: its pushes, the pushing tool, each push's lowest tool point [m] and the post's points."""
     from perception.push_proposals import push_tool
 
-    post = trimesh.creation.cylinder(radius=0.009, height=0.06, sections=24)
-    post.apply_translation([0.36, 0.42, 0.03])
+    post = trimesh.creation.cylinder(radius=0.009, height=height, sections=24)
+    post.apply_translation([0.36, 0.42, height / 2])
     obs = overhead([post])
     props = scorer.score(obs, reachable=band_reach)
     assert len(props.suctions) == 0 and len(props.grasps) > 0 and props.pushes
     tool = push_tool("suction", scorer.gripper, scorer.suction)
-    c = cfg.proposals.push
     own = obs.points[props.segmentation.instance(props.pushes[0].object).points]
-    for push in props.pushes:
+    lows = [p.T_start[2, 3] + float(np.min((tool.tip @ p.T_start[:3, :3].T)[:, 2])) for p in props.pushes]
+    return props.pushes, tool, lows, own
+
+
+def test_a_tall_object_is_pushed_with_the_housing_clear_of_its_top(cfg, scorer):
+    """A 6 cm post (grasp only: the cup overhangs it) where only the suction arm reaches: at the 4 mm
+    push height the housing, 4 cm above the cup, would come down on its top as the tip meets it, so
+    the tool rides higher (below the post's middle) and the housing clears the top."""
+    pushes, tool, lows, own = _post_pushes(scorer, 0.06)
+    c = cfg.proposals.push
+    for push, low in zip(pushes, lows):
         assert push.arm == "left"
-        low = push.T_start[2, 3] + float(np.min((tool.tip @ push.T_start[:3, :3].T)[:, 2]))
         assert c.height + 0.002 - 1e-9 <= low <= 0.03 + 1e-9  # raised, at most to the post's middle
         assert _housing_clearance(push, own, tool, c.protect_distance) >= c.path_clearance - 1e-9
 
@@ -231,18 +238,9 @@ def test_a_post_too_tall_for_the_housing_to_clear_is_pushed_as_a_shove(cfg, scor
     """A 12 cm post: at half its height the housing still comes down on its top, tilted it leans on it,
     so no pose keeps the housing clear; the least tilted reachable pose at the push height is
     proposed, scored as a shove (times ``plough_factor``)."""
-    from perception.push_proposals import push_tool
-
-    post = trimesh.creation.cylinder(radius=0.009, height=0.12, sections=24)
-    post.apply_translation([0.36, 0.42, 0.06])
-    obs = overhead([post])
-    props = scorer.score(obs, reachable=band_reach)
-    assert len(props.suctions) == 0 and len(props.grasps) > 0 and props.pushes
-    tool = push_tool("suction", scorer.gripper, scorer.suction)
+    pushes, tool, lows, own = _post_pushes(scorer, 0.12)
     c = cfg.proposals.push
-    own = obs.points[props.segmentation.instance(props.pushes[0].object).points]
-    for push in props.pushes:
-        low = push.T_start[2, 3] + float(np.min((tool.tip @ push.T_start[:3, :3].T)[:, 2]))
+    for push, low in zip(pushes, lows):
         assert low == pytest.approx(c.height, abs=1e-6)
         assert push.score <= c.plough_factor + 1e-9
         assert _housing_clearance(push, own, tool, c.protect_distance) < c.path_clearance
@@ -259,7 +257,7 @@ def test_no_push_brings_the_housing_near_a_fixture(cfg, scorer, monkeypatch):
     centre = best.T_start[:3, :3] @ [0.0, 0.0, tool.housing_z - 0.5 * tool.housing_height] + best.T_start[:3, 3]
     block = fixture_points([("block", centre, np.array([0.01, 0.01, 0.01]))])
     assert len(block) == 27 and np.allclose(block.min(axis=0), centre - 0.01) and np.allclose(block.max(axis=0), centre + 0.01)
-    monkeypatch.setattr(scorer, "_bin_walls", lambda: block)
+    monkeypatch.setattr(scorer, "bin_wall_points", block)
     pushes = scorer.score(obs, reachable=band_reach).pushes
     for p in pushes:
         for d in np.linspace(0.0, 1.0, 11):
