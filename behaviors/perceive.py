@@ -240,9 +240,20 @@ class Perceive(MissionLeaf):
     def _carry_or_capture(self, depth: np.ndarray) -> Perception:
         return self._carry_over(depth) or self._capture(depth)
 
+    def _arm_stopping(self) -> bool:
+        """Whether an arm that a failed carry in the background handed back is still coming to rest (its
+        watch saw the object slip and stopped it): what the cycle plans next starts where it rests."""
+        m = self.mission
+        return any(m.backend.motion(a).busy for a in m.off_plan if a not in m.background)
+
     def update(self) -> Status:
         m = self.mission
         cfg = m.cfg.mission
+        if self._arm_stopping():
+            # The runner steps the world while that arm moves; the scene is perceived anew after it.
+            if self._reuse:
+                self._reuse, self._resume_at = False, m.backend.time_s
+            return Status.RUNNING
         if self._reuse:
             p = m.perception
             tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in p.segmentation.instances})
@@ -357,12 +368,18 @@ class Propose(JobLeaf):
         if path is not None:
             from perception.proposal_drawing import draw_proposals
 
+            len(props.pushes)  # the picture shows the pushes: made now (proposals' compute), not when selected
+            t0 = time.perf_counter()
             draw_proposals(props, p.observation, path, top_k=m.cfg.proposals.draw_top_k, cup_radius=m.cfg.robot.suction_cup_radius)
+            m.book_picture(time.perf_counter() - t0)
         return props
 
     def finish(self, props) -> Status:
         m = self.mission
         m.proposals = props
         m.perception.proposals = props
-        self.feedback_message = f"{len(props.grasps)} grasps, {len(props.suctions)} suctions, {len(props.pushes)} pushes"
+        pushes = props.pushes
+        made = not hasattr(pushes, "made") or pushes.made  # pushes not read yet are made only if a push is selected
+        self.feedback_message = (f"{len(props.grasps)} grasps, {len(props.suctions)} suctions"
+                                 + (f", {len(pushes)} pushes" if made else ", pushes when needed"))
         return Status.SUCCESS

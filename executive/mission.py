@@ -150,6 +150,8 @@ class Mission:
         self.log = EventLog(self.out_dir / "mission.jsonl" if self.out_dir else None, lambda: self.backend.time_s)
         self.compute_s = 0.0  # [s] wall time of compute jobs (perception, proposals, selection, planning)
         self.stage_s = {k: 0.0 for k in STAGES}  # [s] of it per stage
+        self.pictures_s = 0.0  # [s] wall time of drawing pictures for people inside jobs (not compute)
+        self._job_pictures_s = 0.0  # [s] of it in the job now running
         self.done = False
         self.end_reason = ""
         # What the leaves of the current cycle pass on to each other (see behaviors/).
@@ -228,6 +230,10 @@ class Mission:
         self._pending_stage = stage
         self._pending = self._executor.submit(fn)
         return self._pending
+
+    def book_picture(self, duration_s: float) -> None:
+        """Book ``duration_s`` [s] of the running job as drawing a picture for people: not compute."""
+        self._job_pictures_s += duration_s
 
     def wait_sim(self, duration_s: float) -> float:
         """Ask the runner to let ``duration_s`` [s] of simulated time pass; returns the time it ends [s]."""
@@ -559,7 +565,9 @@ class Mission:
         self.behaviour_tree.tick()
         if self._pending is not None:
             self._pending.result()  # a bug in a job raises here
-            dt = time.perf_counter() - self._pending_t0
+            dt = time.perf_counter() - self._pending_t0 - self._job_pictures_s
+            self.pictures_s += self._job_pictures_s
+            self._job_pictures_s = 0.0
             self.compute_s += dt
             self.stage_s[self._pending_stage] += dt
             self._pending = None
@@ -642,6 +650,7 @@ class Mission:
         summary = summarize(self.log.events)
         summary["compute_time_s"] = round(self.compute_s, 2)
         summary["compute_by_stage_s"] = {k: round(v, 2) for k, v in self.stage_s.items()}
+        summary["pictures_time_s"] = round(self.pictures_s, 2)
         total = summary["sim_time_s"] + self.compute_s
         summary["mpph_with_compute"] = round(summary["successes"] / (total / 3600.0), 1) if total > 0 else 0.0
         summary["backend"] = self.backend.name

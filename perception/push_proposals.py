@@ -31,7 +31,8 @@ the paper is built from the segmentation:
 
 Image form ``(x, y, theta, d)``: start pixel, direction in the image [rad] and length [px]; world form
 ``(x1, y1, x2, y2)``: the tool's start and end on the table [m]. Reach is the injected
-``reachable(arm, T_world_tcp (N, 4, 4)) -> (N,) bool``.
+``reachable(arm, T_world_tcp (N, 4, 4)) -> (N,) bool``. The scorers hand pushes out as
+:class:`DeferredPushes`: made the first time they are read (most perception steps end in a pick).
 
 Score: ``cos(offset) * (1 - 0.5 * d / max_stroke)``, times 0.25 when no stroke up to ``max_stroke``
 brings the object into reach (then the push goes toward the centre by ``max_stroke`` at most and
@@ -40,6 +41,8 @@ one more push may follow).
 
 from __future__ import annotations
 
+import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -111,6 +114,59 @@ class PushProposal:
     def world(self) -> tuple[float, float, float, float]:
         """The paper's world form ``(x1, y1, x2, y2)`` [m]: TCP start and end on the table plane."""
         return (float(self.T_start[0, 3]), float(self.T_start[1, 3]), float(self.T_end[0, 3]), float(self.T_end[1, 3]))
+
+
+class DeferredPushes(Sequence):
+    """Push proposals made on first use: a sequence of :class:`PushProposal` that runs ``make`` (a
+    callable returning them) the first time it is read, then keeps the result. Most perception steps
+    end in a pick and never read their pushes; the tree's SelectPush reads them when no pick is left,
+    and its compute job then pays for them. Equal to any sequence with the same proposals."""
+
+    def __init__(self, make: Callable[[], Sequence[PushProposal]], on_made: Callable[[float], None] | None = None):
+        self._make = make
+        self._on_made = on_made  # called with the wall time [s] the proposals took
+        self._items: tuple[PushProposal, ...] | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def made(self) -> bool:
+        """Whether the proposals have been made (read at least once)."""
+        return self._items is not None
+
+    def _get(self) -> tuple[PushProposal, ...]:
+        if self._items is None:
+            with self._lock:
+                if self._items is None:
+                    t0 = time.perf_counter()
+                    items = tuple(self._make())
+                    self._make = None
+                    self._items = items
+                    if self._on_made is not None:
+                        self._on_made(time.perf_counter() - t0)
+        return self._items
+
+    def filtered(self, keep: Callable[[PushProposal], bool]) -> "DeferredPushes":
+        """The proposals ``keep`` accepts, made (from these) when first read."""
+        return DeferredPushes(lambda: tuple(p for p in self._get() if keep(p)))
+
+    def __getitem__(self, i):
+        return self._get()[i]
+
+    def __len__(self) -> int:
+        return len(self._get())
+
+    def __iter__(self):
+        return iter(self._get())
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, (DeferredPushes, tuple, list)):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    __hash__ = None
+
+    def __repr__(self) -> str:
+        return f"DeferredPushes({self._items!r})" if self.made else "DeferredPushes(<not made yet>)"
 
 
 #: How a tilted push tool leans: its top toward the arm's shoulder, or its tip ahead along the stroke.

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from perception.push_proposals import DeferredPushes
 from perception.segmentation import TABLE, Instance, Segmentation
 
 
@@ -168,7 +169,10 @@ def without_instances(capture, observation, segmentation: Segmentation, proposal
         g = g.take(np.flatnonzero(~np.isin(g.instance, removed)))
         s = s.take(np.flatnonzero(~np.isin(s.instance, removed)))
         s = dataclasses.replace(s, point_index=new_index[np.asarray(s.point_index, dtype=int)]) if len(s) else s
-        pushes = tuple(p for p in proposals.pushes if p.object not in gone)
+        if isinstance(proposals.pushes, DeferredPushes):
+            pushes = proposals.pushes.filtered(lambda p: p.object not in gone)
+        else:
+            pushes = tuple(p for p in proposals.pushes if p.object not in gone)
         props = dataclasses.replace(proposals, grasps=g, suctions=s, segmentation=seg, pushes=pushes,
                                     point_suction_score=_per_point_or(proposals.point_suction_score, keep, n_old),
                                     normals=_per_point_or(proposals.normals, keep, n_old))

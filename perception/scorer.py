@@ -24,7 +24,7 @@ import dataclasses
 import json
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,7 +35,7 @@ from executive.config import PgsConfig
 from perception.grasp_proposals import GraspProposals, propose_grasps
 from perception.normals import estimate_normals
 from perception.observation import Observation
-from perception.push_proposals import PushProposal, fixture_points, propose_pushes, push_tool
+from perception.push_proposals import DeferredPushes, PushProposal, fixture_points, propose_pushes, push_tool
 from perception.depth_edges import depth_edge_segmentation
 from perception.segmentation import TABLE, Instance, Segmentation, euclidean_segmentation, oracle_segmentation
 from perception.suction_proposals import SuctionProposals, propose_suctions
@@ -58,7 +58,7 @@ class Proposals:
     grasps: GraspProposals
     suctions: SuctionProposals
     segmentation: Segmentation
-    pushes: tuple[PushProposal, ...]
+    pushes: Sequence[PushProposal]  # a DeferredPushes from the scorers: made when first read
     point_suction_score: np.ndarray = field(default_factory=lambda: np.zeros(0))
     normals: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     timings_ms: dict[str, float] = field(default_factory=dict)
@@ -252,13 +252,23 @@ class AnalyticScorer(Scorer):
                                                        seg.dense_points, seg.dense_labels)
             suctions = within_lever(suctions, seg, self.pcfg.suction.max_lever)
         times["suction"] = _ms(t)
-        t = time.perf_counter()
-        pushes: tuple[PushProposal, ...] = ()
-        if reachable is not None:
-            pushes = tuple(self._pushes(obs, seg, grasps, suctions, reachable))
-        times["push"] = _ms(t)
         times["total"] = _ms(t0)
+        pushes = self.deferred_pushes(obs, seg, grasps, suctions, reachable, times)
         return Proposals(grasps, suctions, seg, pushes, point_suction, normals, times, self.suction_method)
+
+    def deferred_pushes(self, obs: Observation, seg: Segmentation, grasps, suctions, reachable: Reachable | None,
+                        times: dict[str, float]) -> Sequence[PushProposal]:
+        """The pushes for these proposals under ``reachable`` (none without it), made when first read;
+        their wall time then goes into ``times["push"]`` (and ``times["total"]``) [ms]."""
+        if reachable is None:
+            times["push"] = 0.0
+            return ()
+
+        def booked(dt_s: float) -> None:
+            times["push"] = dt_s * 1000.0
+            times["total"] = times.get("total", 0.0) + dt_s * 1000.0
+
+        return DeferredPushes(lambda: self._pushes(obs, seg, grasps, suctions, reachable), booked)
 
     def pick_options(self, seg: Segmentation, grasps: GraspProposals, suctions: SuctionProposals,
                      reachable: Reachable) -> dict[int, list[tuple[str, np.ndarray]]]:

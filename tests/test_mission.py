@@ -210,7 +210,9 @@ def test_short_mujoco_mission_clears_the_table(mujoco_run):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["removed"] == 3, summary
     assert summary["success_rate"] >= 0.75
-    assert summary["wall_time_s"] < summary["sim_time_s"] + summary["compute_time_s"]
+    # The proposal pictures (drawn by default) are booked apart from the compute they show.
+    assert summary["pictures_time_s"] > 0.0 and any((out / "perception").glob("proposals_*.png"))
+    assert summary["wall_time_s"] < summary["sim_time_s"] + summary["compute_time_s"] + summary["pictures_time_s"]
     held = [e["object"] for e in read_events(out / "mission.jsonl") if e["event"] == "attempt" and e["success"]]
     assert set(held) == {"cube", "flat_box", "dowel"}
 
@@ -1119,6 +1121,52 @@ def test_a_motion_of_an_arm_still_stopping_waits_for_it():
         be.step()
     assert status is Status.SUCCESS, runner.reason
     assert m.at_home(arm)
+    m.close()
+
+
+def test_perceive_waits_for_an_arm_a_failed_background_carry_handed_back_still_moving():
+    """An arm a failed carry in the background handed back while it was still stopping (``off_plan``)
+    is perceived around only once it rests: the cycle's next plans start where it stopped (planned
+    from where it was, the approach started 0.12 rad off and the backend refused it: forty seeds with
+    ``place_overlap``, seed 31). A step that would have taken the last capture up again perceives anew."""
+    from types import SimpleNamespace
+
+    from py_trees.common import Status
+
+    from behaviors.perceive import Perceive
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.motion import PlanRequest
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    arm, be, q = "right", m.backend, m.q_full()
+    there = m.planner.plan(PlanRequest(arm, q, target=make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.35, -0.3, 0.25]), seed=0))
+    assert there.success, there.reason
+    # A capture just taken (it would be taken up again); none to carry over.
+    m.perception = SimpleNamespace(captured_at_s=be.time_s, full=None, reference_depth=None, proposals=None)
+    be.start(there.trajectory)
+    m.off_plan.add(arm)
+
+    def world():  # what the runner does after a tick: wait for the compute job, else step the world
+        if m._pending is not None and not m._pending.done():
+            m._pending.result()
+        be.step()
+
+    leaf = Perceive("Perceive", m)
+    leaf.initialise()
+    assert leaf._reuse
+    while be.motion(arm).busy:
+        assert leaf.update() is Status.RUNNING
+        world()
+    t_rest = be.time_s
+    assert t_rest >= there.trajectory.duration - 1e-9
+    while (status := leaf.update()) is Status.RUNNING:
+        world()
+    assert status is Status.SUCCESS and not m.off_plan
+    assert not m.perception.reused and m.perception.captured_at_s >= t_rest  # perceived anew, after the arm rested
     m.close()
 
 

@@ -1,6 +1,8 @@
 """Push proposals: toward the centre (or the picking arm's side), starting outside the object, a stroke
 that brings it into the picking arm's reach, no ploughing into neighbours."""
 
+from dataclasses import dataclass
+
 import numpy as np
 import pytest
 import trimesh
@@ -265,3 +267,28 @@ def test_no_push_brings_the_housing_near_a_fixture(cfg, scorer, monkeypatch):
             T[:3, 3] += d * (p.T_end[:3, 3] - p.T_start[:3, 3])
             assert not np.any(_in_housing(block, T, tool, cfg.proposals.push.path_clearance))
     assert not any(np.allclose(p.T_start, best.T_start) for p in pushes)
+
+
+def test_pushes_are_made_when_first_read_and_book_their_time(cfg):
+    """The scorer hands pushes out unmade (most perception steps end in a pick); reading them makes
+    them once, books their wall time, and a carried-over copy filters the same proposals."""
+    from perception.push_proposals import DeferredPushes
+
+    calls = []
+
+    def make():
+        calls.append(1)
+        return (_FakePush(3), _FakePush(5))
+
+    times = {"total": 1.0}
+    d = DeferredPushes(make, lambda dt: times.update(push=dt * 1000.0))
+    assert not d.made and not calls and "push" not in times
+    kept = d.filtered(lambda p: p.object != 3)
+    assert len(d) == 2 and d.made and calls == [1] and times["push"] >= 0.0
+    assert [p.object for p in d] == [3, 5] and d[1].object == 5 and len(d) == 2 and calls == [1]
+    assert kept == (_FakePush(5),) and not DeferredPushes(lambda: ()) and DeferredPushes(lambda: ()) == ()
+
+
+@dataclass(frozen=True)
+class _FakePush:
+    object: int

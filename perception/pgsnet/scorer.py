@@ -420,10 +420,8 @@ class LearnedScorer(Scorer):
                 # the analytic scorer's lever rule (a far-off cup peels a heavy object off)
                 suctions = within_lever(suctions, seg, self.cfg.proposals.suction.max_lever)
                 point_suction = np.where(seg.labels >= 0, pre["point_suction"], 0.0)
-        t = time.perf_counter()
-        pushes = tuple(self.rules._pushes(obs, seg, grasps, suctions, reachable)) if reachable is not None else ()
-        times["push"] = _ms(t)
         times["total"] = _ms(t0)
+        pushes = self.rules.deferred_pushes(obs, seg, grasps, suctions, reachable, times)
         return Proposals(grasps, suctions, seg, pushes, point_suction, np.zeros((0, 3)), times, "learned")
 
     def _seal_possible(self, T: np.ndarray, inst: np.ndarray, pts: np.ndarray, seg: Segmentation, obs) -> np.ndarray:
