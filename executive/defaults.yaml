@@ -156,7 +156,7 @@ scene:
 sensor:
   cloud_points: 16384              # farthest-point down-sampling of the table-volume cloud
   crop_z: [-0.005, 0.30]           # [m] world z kept (the table top is z = 0)
-  crop_margin: 0.0                 # [m] kept beyond the table edges in x and y
+  crop_margin: 0.03                # [m] kept beyond the table edges in x and y: an object lying over an edge is seen whole (cropped at the edge, a grasp planned on the part over the table landed its pads on the rest); the bins stay out (x <= 0.124 m, the edge at 0.19 m)
   fps_bucket_height: 7             # fpsample bucket kd-tree height (7: fast, near-exact)
 # --- end scene ---
 # --- proposals ---

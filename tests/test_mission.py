@@ -121,10 +121,12 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
 def overlap_run(tmp_path_factory):
     """The three-object kinematic mission with ``mission.place_overlap`` on (and the lift stopping at
     ``mission.lift_height``: with the lift going on up to the carry's height, no selection of the other
-    arm falls within a background carry in this small scene; not traced further)."""
+    arm falls within a background carry in this small scene; not traced further; likewise the table
+    volume cropped at the table's edges: 3 cm beyond them, the default, the carries leave the view
+    later and none overlaps a selection of the other arm here)."""
     out = tmp_path_factory.mktemp("overlap")
     cfg = out / "overlap.yaml"
-    cfg.write_text("mission:\n  place_overlap: true\n  lift_to_carry_height: false\n")
+    cfg.write_text("mission:\n  place_overlap: true\n  lift_to_carry_height: false\nsensor:\n  crop_margin: 0.0\n")
     assert main(["clear", "--scene", str(SCENE), "--backend", "kinematic", "--config", str(cfg), "--out", str(out)]) == 0
     return out
 
@@ -935,7 +937,10 @@ def test_an_arm_over_its_bin_stays_unless_it_hides_the_table_volume():
     from executive.mission import Mission
     from robot.scene import load_scene
 
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    # The two configurations were found against the table volume cropped at the table's edges; with
+    # the default 3 cm beyond them, the first one's elbow covers a pixel of that strip on the coarse
+    # render (such an arm goes home).
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "sensor": {"crop_margin": 0.0}})
     m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
     assert not m.arm_in_view("left") and not m.arm_in_view("right")  # home
     d = m.world.data

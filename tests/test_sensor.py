@@ -167,8 +167,8 @@ def test_capture_holds_the_contract(world, ideal):
     # The cloud: table-volume points of the image, at their pixels.
     assert c.cloud.dtype == np.float32 and c.cloud.shape[1] == 3 and c.cloud_pixel.shape == (len(c.cloud), 2)
     np.testing.assert_array_equal(c.xyz_world[c.cloud_pixel[:, 0], c.cloud_pixel[:, 1]], c.cloud)
-    assert table_volume_mask(c.cloud, world.cfg.world.table, world.cfg.sensor.crop_z).all()
-    in_volume = c.valid & table_volume_mask(c.xyz_world, world.cfg.world.table, world.cfg.sensor.crop_z)
+    assert table_volume_mask(c.cloud, world.cfg.world.table, world.cfg.sensor.crop_z, world.cfg.sensor.crop_margin).all()
+    in_volume = c.valid & table_volume_mask(c.xyz_world, world.cfg.world.table, world.cfg.sensor.crop_z, world.cfg.sensor.crop_margin)
     assert len(c.cloud) == min(in_volume.sum(), world.cfg.sensor.cloud_points)
     assert set(np.unique(c.cloud_seg).tolist()) <= ids
 
@@ -266,3 +266,32 @@ def test_spheres_in_view_of_a_box_are_those_in_the_hull_of_the_camera_and_the_bo
     assert cam.spheres_in_view_of_box(centres, radii, lo, hi).tolist() == [True, False, False, True, True, False]
     # The whole image frustum holds the second sphere: the box test is the narrower one.
     assert cam.spheres_in_view(centres[1:2], radii[1:2]).tolist() == [True]
+
+
+def test_the_cloud_holds_what_overhangs_the_table_edge_within_the_crop_margin(small_cfg):
+    """An object lying over the table's near edge (a suction dropped on the way to the bin leaves one
+    there) is in the cloud out to ``sensor.crop_margin`` beyond the edge: cropped at the edge, the
+    gripper planned on the part over the table alone and its pads landed on the rest, four times
+    (eight-object seed 101). The robot's bins lie farther out than the default margin."""
+    import dataclasses
+
+    from perception.capture import SEG_FIRST_OBJECT
+    from robot.objects import SceneObject
+    from robot.scene import Scene, compile_scene_world
+    from robot.transforms import make_T
+
+    x0 = small_cfg.world.table.x_range[0]
+    box = SceneObject("edge_box", "box", (0.06, 0.04, 0.04), make_T(None, [x0 + 0.01, 0.10, 0.02]))
+    world = compile_scene_world(small_cfg, Scene((box,)))
+    xs = {}
+    for margin in (0.0, small_cfg.sensor.crop_margin):
+        cfg = dataclasses.replace(small_cfg, sensor=dataclasses.replace(small_cfg.sensor, crop_margin=margin))
+        with DepthSensor(world, cfg) as s:
+            c = s.capture(noise=False)
+        on_box = c.seg[c.cloud_pixel[:, 0], c.cloud_pixel[:, 1]] == SEG_FIRST_OBJECT
+        xs[margin] = c.cloud[on_box, 0]
+    assert small_cfg.sensor.crop_margin >= 0.02
+    assert xs[0.0].min() >= x0 - 1e-6  # cropped at the edge: the overhanging 2 cm is not seen
+    assert xs[small_cfg.sensor.crop_margin].min() < x0 - 0.015  # seen out to the box's end
+    # The bins' walls (x <= 0.124 m) stay out of the table volume.
+    assert small_cfg.sensor.crop_margin < x0 - 0.125
