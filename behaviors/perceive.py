@@ -378,8 +378,7 @@ class Propose(JobLeaf):
         m = self.mission
         m.proposals = props
         m.perception.proposals = props
-        pushes = props.pushes
-        made = not hasattr(pushes, "made") or pushes.made  # pushes not read yet are made only if a push is selected
+        made = getattr(props.pushes, "made", True)  # pushes not read yet are made only if a push is selected
         self.feedback_message = (f"{len(props.grasps)} grasps, {len(props.suctions)} suctions"
-                                 + (f", {len(pushes)} pushes" if made else ", pushes when needed"))
+                                 + (f", {len(props.pushes)} pushes" if made else ", pushes when needed"))
         return Status.SUCCESS

@@ -738,21 +738,28 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     m.close()
 
 
+def _pen_mission(tmp_path, xyz, max_attempts: int):
+    """A kinematic mission on one pen lying at ``xyz`` [m] (world), out to ``tmp_path / "run"``."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    x, y, z = xyz
+    scene = tmp_path / "pen.yaml"
+    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
+                     f" pose: {{xyz: [{x}, {y}, {z}], rpy: [0, 1.5708, 0]}}}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    return Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=max_attempts)
+
+
 def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     """Every IK solution of a push's start in collision (an arm against a bin's wall) is not the end of
     that push: SelectPush turns the tool about its axis and plans again."""
     import numpy as np
 
-    from executive.config import load_config
-    from executive.mission import Mission
     from planning.motion import PlanStatus, _fail
-    from robot.scene import load_scene
 
-    scene = tmp_path / "pen.yaml"
-    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
-                     " pose: {xyz: [0.36, 0.42, 0.005], rpy: [0, 1.5708, 0]}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
-    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+    m = _pen_mission(tmp_path, (0.36, 0.42, 0.005), max_attempts=1)
     plan, refused = m.plan, []
 
     def first_push_start_collides(request, purpose):
@@ -779,16 +786,9 @@ def test_an_object_whose_approach_line_fails_is_pushed(tmp_path):
     push for it; when exact planning then fails at the IK stage, here on the approach line (near the
     reach limit, or a neighbour in the way), SelectPush proposes pushes anew with a reach test that
     knows where it failed, and pushes the pen (the failure was only recorded for no IK before)."""
-    from executive.config import load_config
-    from executive.mission import Mission
     from planning.motion import PlanStatus, _fail
-    from robot.scene import load_scene
 
-    scene = tmp_path / "pen.yaml"
-    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
-                     " pose: {xyz: [0.38, -0.20, 0.005], rpy: [0, 1.5708, 0]}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
-    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=2)
+    m = _pen_mission(tmp_path, (0.38, -0.20, 0.005), max_attempts=2)
     plan = m.plan
 
     def approach_line_fails(request, purpose):
@@ -1180,16 +1180,9 @@ def _pen_mission_with_lost_strokes(tmp_path, followed: float, first_only: bool, 
     ``followed`` [m] along (the first only, or every one): the stroke lengths asked for, and the events."""
     import numpy as np
 
-    from executive.config import load_config
-    from executive.mission import Mission
     from planning.motion import PlanStatus, _fail
-    from robot.scene import load_scene
 
-    scene = tmp_path / "pen.yaml"
-    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
-                     " pose: {xyz: [0.36, 0.42, 0.005], rpy: [0, 1.5708, 0]}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
-    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+    m = _pen_mission(tmp_path, (0.36, 0.42, 0.005), max_attempts=1)
     plan, strokes = m.plan, []
 
     def stroke_is_lost(request, purpose):
