@@ -382,6 +382,10 @@ class SelectPush(JobLeaf):
         for prop in pushes[: cfg.max_push_candidates]:
             arm = prop.arm
             band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
+            # The pushed object moves ahead of the tool all along the stroke (the proposal keeps the
+            # housing clear of it where the tip meets it): the stroke and the retreat are checked
+            # against the rest of the scene, not against where the object lay before.
+            pushed = perc.segmentation.labels == prop.object
             down = push = None
             # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
             # follow it from there, another solution (the tool turned about its axis) may.
@@ -400,8 +404,8 @@ class SelectPush(JobLeaf):
                 q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
 
                 def plan_stroke(p, q1=q1, band=band):
-                    return m.plan(PlanRequest(arm, q1, stroke=p.T_end[:3, 3] - p.T_start[:3, 3], cloud=cloud, allow=band,
-                                              speed=cfg.push_speed, seed=m.seed), "push-stroke")
+                    return m.plan(PlanRequest(arm, q1, stroke=p.T_end[:3, 3] - p.T_start[:3, 3], cloud=cloud, exclude=pushed,
+                                              allow=band, speed=cfg.push_speed, seed=m.seed), "push-stroke")
 
                 push = plan_stroke(prop)
                 if push.success:
@@ -417,7 +421,7 @@ class SelectPush(JobLeaf):
             if down is None or not down.success or push is None or not push.success:
                 continue
             q2 = m.robot.compose({arm: push.trajectory.q[-1]}, q)
-            up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud,
+            up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud, exclude=pushed,
                                     allow=AllowedRegion(prop.T_end[:3, 3], 0.08), seed=m.seed), "push-retreat")
             trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
             return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs), tried

@@ -781,6 +781,38 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert np.isfinite(pushes[0]["score"])
 
 
+def test_a_push_stroke_is_checked_without_the_object_it_pushes(tmp_path):
+    """The pushed object moves ahead of the tool: the stroke and the retreat are planned against the
+    scene without its points (the pen's, where it lay), the approach down onto the start with them."""
+    import numpy as np
+
+    m = _pen_mission(tmp_path, (0.36, 0.42, 0.005), max_attempts=1)
+    plan, seen = m.plan, {}
+
+    def record(request, purpose):
+        if purpose.startswith("push-"):
+            seen.setdefault(purpose, []).append((request.cloud, request.exclude))
+        return plan(request, purpose)
+
+    m.plan = record
+    m.run(max_ticks=400)
+    pushes = [e for e in read_events(tmp_path / "run" / "mission.jsonl") if e["event"] == "push"]
+    assert pushes and pushes[0]["object"] == "pen"
+    assert all(exclude is None for _, exclude in seen["push-approach"])
+    for purpose in ("push-stroke", "push-retreat"):
+        assert seen.get(purpose), purpose
+        first_cloud = seen[purpose][0][0]  # the capture of the first push: the pen where it was dropped
+        for cloud, exclude in seen[purpose]:
+            assert exclude is not None and len(exclude) == len(cloud), purpose
+            if cloud is not first_cloud:
+                continue
+            near_pen = (np.abs(cloud[:, 0] - 0.36) < 0.08) & (np.abs(cloud[:, 1] - 0.42) < 0.03)
+            on_pen = near_pen & (cloud[:, 2] > 0.004)  # above the planner's table clearance
+            assert exclude.sum() > 20 and on_pen.sum() > 20
+            assert not np.any(exclude & ~near_pen), purpose  # only the pen's points are left out ...
+            assert (exclude & on_pen).sum() >= 0.9 * on_pen.sum(), purpose  # ... and (nearly) all of them
+
+
 def test_an_object_whose_approach_line_fails_is_pushed(tmp_path):
     """The reachability map has the pen's grasps in the gripper arm's reach, so its capture holds no
     push for it; when exact planning then fails at the IK stage, here on the approach line (near the
