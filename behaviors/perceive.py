@@ -200,7 +200,8 @@ class Perceive(MissionLeaf):
         from perception.observation import Observation
 
         m = self.mission
-        capture = m.sensor.capture(m.rng)
+        # The simulator's object ids per pixel only for a scorer that reads them (the oracle segmentation).
+        capture = m.sensor.capture(m.rng, object_ids=m.scorer.needs_object_ids)
         obs = Observation.from_capture(capture)
         seg = m.scorer.segment(obs)
         tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg.instances})

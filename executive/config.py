@@ -1012,12 +1012,14 @@ class SensorConfig:
     crop_z: tuple[float, float]  # [m] world z range kept: the table volume (table top is z = 0)
     crop_margin: float  # [m] kept beyond the table's edges in x and y (negative: inside)
     fps_bucket_height: int  # [-] kd-tree height of fpsample's bucket sampler (speed vs. exactness)
+    fps_input_stride: int = 1  # [px] farthest point sampling draws from every k-th pixel row and column
 
     def __post_init__(self):
         _check(1 <= self.cloud_points <= 1_000_000, "cloud_points", f"must be in [1, 1000000], got {self.cloud_points}")
         _check(len(self.crop_z) == 2 and self.crop_z[0] < self.crop_z[1], "crop_z", f"needs [z_min, z_max] with z_min < z_max, got {list(self.crop_z)}")
         _check(-0.1 <= self.crop_margin <= 0.2, "crop_margin", f"must be in [-0.1, 0.2] m, got {self.crop_margin}")
         _check(1 <= self.fps_bucket_height <= 16, "fps_bucket_height", f"must be in [1, 16], got {self.fps_bucket_height}")
+        _check(1 <= self.fps_input_stride <= 8, "fps_input_stride", f"must be in [1, 8] px, got {self.fps_input_stride}")
 # --- end scene ---
 # --- proposals ---
 # Analytic action proposals (perception/): normals, segmentation, grasp, suction and push proposals.

@@ -158,6 +158,11 @@ sensor:
   crop_z: [-0.005, 0.30]           # [m] world z kept (the table top is z = 0)
   crop_margin: 0.03                # [m] kept beyond the table edges in x and y: an object lying over an edge is seen whole (cropped at the edge, a grasp planned on the part over the table landed its pads on the rest); the bins stay out (x <= 0.124 m, the edge at 0.19 m)
   fps_bucket_height: 7             # fpsample bucket kd-tree height (7: fast, near-exact)
+  fps_input_stride: 1              # [px] the sampling draws from every k-th pixel row and column (while those hold 2 points per
+                                   # sample). 2: 2.8 mm apart on the table, finer than the 16,384 points' ~4 mm, and 2.6x faster (80
+                                   # vs 210 ms a capture); forty missions and the bench's nine PGS runs pooled it removed 672 of 713
+                                   # objects (680 with 1), 643 picks in 720 attempts (669 in 742), and thin parts between the grid's
+                                   # pixels go missing (the largest gap to the table volume's pixels 4.2 -> 8.8 mm): not kept
 # --- end scene ---
 # --- proposals ---
 # Analytic action proposals (perception/; `pgs propose`). Lengths [m]; angles [deg] where the key says so.

@@ -29,7 +29,8 @@ class Capture:
 
     ``depth``: float32 [m], camera-frame z, 0 where invalid; ``xyz_world``: float32 H x W x 3 [m],
     NaN where invalid; ``valid``: bool; ``seg``: int32 ground-truth instance ids (0 background,
-    1 table, 2.. objects in scene order; independent of depth validity); ``K``: 3x3;
+    1 table, 2.. objects in scene order; independent of depth validity; None when the capture was
+    taken without them, ``DepthSensor.capture(object_ids=False)``); ``K``: 3x3;
     ``T_world_camera``: 4x4 (OpenCV axes); ``cloud``: N x 3 float32 world [m], cropped to the table
     volume and farthest-point sampled; ``cloud_pixel``: N x 2 int (row, col) of each cloud point.
     """
@@ -37,7 +38,7 @@ class Capture:
     depth: np.ndarray = field(repr=False)
     xyz_world: np.ndarray = field(repr=False)
     valid: np.ndarray = field(repr=False)
-    seg: np.ndarray = field(repr=False)
+    seg: np.ndarray | None = field(repr=False)
     K: np.ndarray = field(repr=False)
     T_world_camera: np.ndarray = field(repr=False)
     cloud: np.ndarray = field(repr=False)
@@ -53,6 +54,8 @@ class Capture:
     @property
     def cloud_seg(self) -> np.ndarray:
         """(N,) int32 instance id of each cloud point (from ``seg``)."""
+        if self.seg is None:
+            raise ValueError("this capture was taken without the simulator's object ids (object_ids=False): no seg")
         return self.seg[self.cloud_pixel[:, 0], self.cloud_pixel[:, 1]]
 
 

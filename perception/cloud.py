@@ -2,7 +2,10 @@
 
 The scene cloud is the valid world points inside the table volume (the table's rectangle, grown by
 ``sensor.crop_margin``, between the heights ``sensor.crop_z``), down-sampled to
-``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, deterministic).
+``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, deterministic) from
+the pixels on every ``sensor.fps_input_stride``-th row and column while those hold at least
+``MIN_POINTS_PER_SAMPLE`` points per sample (the sampling's time grows with the points it draws from;
+at stride 2 the 1032 x 772 camera's are 2.8 mm apart on the table, closer than the samples' ~4 mm).
 """
 
 from __future__ import annotations
@@ -10,6 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from executive.config import SensorConfig, TableConfig
+
+#: The strided pixel grid is used only while it holds at least this many points per sample.
+MIN_POINTS_PER_SAMPLE = 2
 
 
 def table_volume_mask(xyz_world: np.ndarray, table: TableConfig, crop_z: tuple[float, float], margin: float = 0.0) -> np.ndarray:
@@ -39,6 +45,12 @@ def scene_cloud(xyz_world: np.ndarray, valid: np.ndarray, table: TableConfig, cf
     """The down-sampled cloud of an organized world XYZ image: ``points`` (N, 3) float32 [m] and
     their ``pixels`` (N, 2) int (row, col), N <= ``cfg.cloud_points``."""
     keep = valid & table_volume_mask(xyz_world, table, cfg.crop_z, cfg.crop_margin)
+    k = cfg.fps_input_stride
+    if k > 1:
+        on_grid = np.zeros(keep.shape, dtype=bool)
+        on_grid[::k, ::k] = True
+        if np.count_nonzero(keep & on_grid) >= MIN_POINTS_PER_SAMPLE * cfg.cloud_points:
+            keep &= on_grid  # else (a coarse image) the sampling draws from every pixel
     rows, cols = np.nonzero(keep)
     pts = xyz_world[rows, cols]
     idx = farthest_point_indices(pts, cfg.cloud_points, cfg.fps_bucket_height)

@@ -158,6 +158,12 @@ class Scorer(ABC):
 
     name: str = "scorer"
 
+    @property
+    def needs_object_ids(self) -> bool:
+        """Whether :meth:`segment` reads the simulator's object id per point (``Observation.point_seg``,
+        the oracle segmentation): captures for it must carry them."""
+        return False
+
     @abstractmethod
     def segment(self, obs: Observation) -> Segmentation:
         """Instances of the observation (the executive counts and tracks objects with them)."""
@@ -201,6 +207,10 @@ class AnalyticScorer(Scorer):
 
         # Points filling the drop-off bins' walls: the push tool's housing keeps clear of them.
         self.bin_wall_points = fixture_points([b for b in static_boxes(cfg) if "_wall" in b[0]])
+
+    @property
+    def needs_object_ids(self) -> bool:
+        return self.segmentation_method == "oracle"
 
     def segment(self, obs: Observation) -> Segmentation:
         s = self.pcfg.segmentation

@@ -137,12 +137,14 @@ class DepthSensor:
         r.update_scene(self.world.data, camera=OVERHEAD_CAMERA)
         return r.render().copy()
 
-    def capture(self, rng: np.random.Generator | None = None, noise: bool | None = None) -> Capture:
+    def capture(self, rng: np.random.Generator | None = None, noise: bool | None = None, object_ids: bool = True) -> Capture:
         """Render, add noise (``noise``: default ``world.camera.noise.enabled``; ``rng``: default seed 0),
-        back-project and build the cloud."""
+        back-project and build the cloud. ``object_ids``: also render the simulator's object id per
+        pixel (``Capture.seg``, ground truth for data sets, scene files and the oracle segmentation);
+        without it ``seg`` is None and the capture costs one render less (the depth is the same)."""
         cam = self.cfg.world.camera
         noise = cam.noise.enabled if noise is None else bool(noise)
-        depth, seg = self.render()
+        depth, seg = self.render() if object_ids else (self.render_depth(), None)
         valid = (depth >= cam.near) & (depth <= cam.far)
         if noise:
             depth, valid = apply_noise(depth, valid, cam.noise, rng if rng is not None else np.random.default_rng(0))

@@ -98,6 +98,7 @@ def test_the_executives_learned_grasps_are_the_network_grasps_whose_hand_clears_
     from perception.segmentation import TABLE
 
     obs, _ = observation
+    assert not scorer.needs_object_ids  # the U-Net segments: the mission's captures carry no simulator ids
     seg = scorer.segment(obs)
     checked = scorer.score(obs, segmentation=seg).grasps
     raw_scorer = LearnedScorer(scorer.models, dataclasses.replace(scorer.inference, collision_check=False), "cpu", cfg)

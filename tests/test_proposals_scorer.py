@@ -61,6 +61,8 @@ def test_scorer_accepts_a_bare_cloud_and_the_oracle(cfg, scene_obs):
     assert [i.id for i in oracle.instances] == [0, 1, 2]
     with pytest.raises(ValueError, match="oracle"):
         AnalyticScorer(cfg, segmentation="oracle").score(scene_obs.points)
+    # Only the oracle asks the mission's captures for the simulator's object ids.
+    assert AnalyticScorer(cfg, segmentation="oracle").needs_object_ids and not AnalyticScorer(cfg).needs_object_ids
     baseline = AnalyticScorer(cfg, suction_method="normal_std").score(scene_obs)
     assert baseline.suction_method == "normal_std" and len(baseline.suctions) > 0
 

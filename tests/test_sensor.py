@@ -232,6 +232,27 @@ def test_full_resolution_cloud_is_16384_farthest_points_of_the_table_volume(worl
     random = volume[np.random.default_rng(0).choice(len(volume), 16384, replace=False)]
     cover_random = cKDTree(random).query(volume)[0].max()
     assert cover_fps < 0.6 * cover_random, (cover_fps, cover_random)
+    assert cfg.sensor.fps_input_stride == 1 and not np.all(c.cloud_pixel % 2 == 0)
+    # Drawn from every 2nd row and column (sensor.fps_input_stride 2) it is as many points, but what
+    # lies between the grid's pixels (a 3 mm wire is two pixels wide) may be missed: the largest gap
+    # to the volume's pixels grows (here 4.2 -> 8.8 mm). Why the default draws from every pixel.
+    strided = load_config(overrides={"sensor": {"fps_input_stride": 2}})
+    with DepthSensor(full, strided) as s:
+        c2 = s.capture(noise=False)
+    assert c2.cloud.shape == (16384, 3) and np.all(c2.cloud_pixel % 2 == 0)
+    cover_strided = cKDTree(c2.cloud).query(volume)[0].max()
+    assert cover_strided > 1.2 * cover_fps, (cover_strided, cover_fps)
+
+
+def test_a_capture_without_object_ids_is_the_same_capture_less_its_seg(sensor, ideal):
+    """The mission's scorers do not read the simulator's ids (only the oracle segmentation does): a
+    capture without them has the same depth and cloud, and says so when its ids are asked for."""
+    bare = sensor.capture(noise=False, object_ids=False)
+    assert bare.seg is None
+    assert np.array_equal(bare.depth, ideal.depth) and np.array_equal(bare.cloud, ideal.cloud)
+    np.testing.assert_array_equal(bare.cloud_pixel, ideal.cloud_pixel)
+    with pytest.raises(ValueError, match="object ids"):
+        bare.cloud_seg
 
 
 def test_farthest_point_sampling_matches_exact_fps_coverage():

@@ -323,6 +323,11 @@ class LearnedScorer(Scorer):
                                 pre["suction_scores"], instances, inst_map, timings)
 
     # -- the Scorer interface --------------------------------------------------------------------
+    @property
+    def needs_object_ids(self) -> bool:
+        # Only the fallback without the segmentation model can be the oracle's.
+        return self.models.segmentation is None and self.rules.needs_object_ids
+
     def segment(self, obs) -> Segmentation:
         """Instances of an observation from the U-Net (method ``learned``): per-point labels (instance
         ids 0, 1, ... by decreasing size; :data:`~perception.segmentation.TABLE` elsewhere) and the fitted
