@@ -5,7 +5,8 @@ The scene cloud is the valid world points inside the table volume (the table's r
 ``sensor.cloud_points`` by farthest point sampling (``fpsample``'s bucket sampler, deterministic) from
 the pixels on every ``sensor.fps_input_stride``-th row and column while those hold at least
 ``MIN_POINTS_PER_SAMPLE`` points per sample (the sampling's time grows with the points it draws from;
-at stride 2 the 1032 x 772 camera's are 2.8 mm apart on the table, closer than the samples' ~4 mm).
+at stride 2 the 1032 x 772 camera's are 2.8 mm apart on the table, 2.6 times faster, but what lies
+between the grid's pixels, a thin wire, may be missed: the default, 1, draws from every pixel).
 """
 
 from __future__ import annotations

@@ -781,6 +781,28 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert np.isfinite(pushes[0]["score"])
 
 
+@pytest.mark.parametrize("method", ["depth_edges", "oracle"])
+def test_a_missions_captures_carry_object_ids_only_for_the_oracle(tmp_path, method):
+    """The mission's scorer decides whether its captures render the simulator's object ids: the
+    oracle segmentation reads them (and its instances are the scene's objects), the others do not."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    scene = tmp_path / "pen.yaml"
+    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
+                     " pose: {xyz: [0.36, 0.0, 0.005], rpy: [0, 1.5708, 0]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "proposals": {"segmentation": {"method": method}}})
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+    while m.perception is None:
+        m.tick()
+    capture = m.perception.capture
+    assert m.scorer.needs_object_ids == (method == "oracle")
+    assert (capture.seg is not None) == (method == "oracle")
+    assert len(m.perception.segmentation.instances) == 1
+    m.close()
+
+
 def test_a_push_stroke_is_checked_without_the_object_it_pushes(tmp_path):
     """The pushed object moves ahead of the tool: the stroke and the retreat are planned against the
     scene without its points (the pen's, where it lay), the approach down onto the start with them."""
