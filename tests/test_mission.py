@@ -738,8 +738,9 @@ def test_a_blocked_arm_backs_out_the_way_it_came():
     m.close()
 
 
-def _pen_mission(tmp_path, xyz, max_attempts: int):
-    """A kinematic mission on one pen lying at ``xyz`` [m] (world), out to ``tmp_path / "run"``."""
+def _pen_mission(tmp_path, xyz, max_attempts: int, overrides: dict | None = None):
+    """A kinematic mission on one pen lying at ``xyz`` [m] (world), out to ``tmp_path / "run"``
+    (``overrides``: more config settings)."""
     from executive.config import load_config
     from executive.mission import Mission
     from robot.scene import load_scene
@@ -748,7 +749,7 @@ def _pen_mission(tmp_path, xyz, max_attempts: int):
     scene = tmp_path / "pen.yaml"
     scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
                      f" pose: {{xyz: [{x}, {y}, {z}], rpy: [0, 1.5708, 0]}}}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, **(overrides or {})})
     return Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=max_attempts)
 
 
@@ -785,15 +786,7 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
 def test_a_missions_captures_carry_object_ids_only_for_the_oracle(tmp_path, method):
     """The mission's scorer decides whether its captures render the simulator's object ids: the
     oracle segmentation reads them (and its instances are the scene's objects), the others do not."""
-    from executive.config import load_config
-    from executive.mission import Mission
-    from robot.scene import load_scene
-
-    scene = tmp_path / "pen.yaml"
-    scene.write_text("objects:\n  - {name: pen, shape: cylinder, size: [0.005, 0.12], mass: 0.02,"
-                     " pose: {xyz: [0.36, 0.0, 0.005], rpy: [0, 1.5708, 0]}}\n")
-    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, "proposals": {"segmentation": {"method": method}}})
-    m = Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+    m = _pen_mission(tmp_path, (0.36, 0.0, 0.005), max_attempts=1, overrides={"proposals": {"segmentation": {"method": method}}})
     while m.perception is None:
         m.tick()
     capture = m.perception.capture
