@@ -17,6 +17,8 @@ import numpy as np
 from py_trees.common import Status
 
 from behaviors.base import JobLeaf, MissionLeaf
+from perception.push_proposals import MIN_PUSH_RAISE, push_tool, raised_push_height
+from perception.tool_geometry import suction_geometry
 from planning.collision_world import AllowedRegion, AttachedObject
 from planning.motion import PlanRequest, PlanStatus
 from planning.trajectory import Trajectory
@@ -375,57 +377,102 @@ class SelectPush(JobLeaf):
                 # test that knows what IK could not reach.
                 pushes = m.scorer.pushes_for(perc.observation, props, self._reach_knowing_failures(), instances=[m.wanted])
         cloud = perc.capture.cloud
-        cfg = m.cfg.mission
         q = m.q_plan()
         piled = {arm: with_bin_piles(m, arm, cloud, q) for arm in m.tools}
         tried = []
-        for prop in pushes[: cfg.max_push_candidates]:
-            arm = prop.arm
-            band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
-            # The pushed object moves ahead of the tool all along the stroke (the proposal keeps the
-            # housing clear of it where the tip meets it): the stroke and the retreat are checked
-            # against the rest of the scene, not against where the object lay before.
-            pushed = perc.segmentation.labels == prop.object
-            down = push = None
-            # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
-            # follow it from there, another solution (the tool turned about its axis) may.
-            for k in range(cfg.push_start_solutions):
-                # The closed fingers / the cup push alike turned about the tool axis: each turn is
-                # another IK solution.
-                T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
-                down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=piled[arm], seed=m.seed + 17 * k),
-                              "push-approach")
-                tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "turn": k,
-                              "ok": down.success, "reason": down.reason})
-                if not down.success:
-                    if down.status is PlanStatus.IK_IN_COLLISION:
-                        continue  # the arm hit something at the start (a bin's wall): the tool turned may not
-                    break
-                q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
-
-                def plan_stroke(p, q1=q1, band=band):
-                    return m.plan(PlanRequest(arm, q1, stroke=p.T_end[:3, 3] - p.T_start[:3, 3], cloud=cloud, exclude=pushed,
-                                              allow=band, speed=cfg.push_speed, seed=m.seed), "push-stroke")
-
-                push = plan_stroke(prop)
-                if push.success:
-                    break
-                tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
-                cut = self._cut_stroke(prop, push)
-                if cut is not None:
-                    push = plan_stroke(cut)
-                    if push.success:
-                        tried[-1].update(ok=True, reason=f"stroke cut to {cut.stroke + m.cfg.proposals.push.protect_distance:.3f} m")
-                        prop = cut
-                        break
-            if down is None or not down.success or push is None or not push.success:
-                continue
-            q2 = m.robot.compose({arm: push.trajectory.q[-1]}, q)
-            up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud, exclude=pushed,
-                                    allow=AllowedRegion(prop.T_end[:3, 3], 0.08), seed=m.seed), "push-retreat")
-            trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
-            return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs), tried
+        for prop in pushes[: m.cfg.mission.max_push_candidates]:
+            action = self._plan_push(prop, q, cloud, piled[prop.arm], tried)
+            if action is None:
+                # Near the reach limit the arm reaches farther out over the table than at it: the same
+                # push with the tool higher on the object (at most half its height up), where the
+                # proposal's reach map took the low one for reachable.
+                raised = self._raised(prop)
+                if raised is not None:
+                    action = self._plan_push(raised, q, cloud, piled[prop.arm], tried,
+                                             raised_m=float(raised.T_start[2, 3] - prop.T_start[2, 3]))
+            if action is not None:
+                return action, tried
         return None, tried
+
+    def _plan_push(self, prop, q, cloud, piled, tried: list, raised_m: float = 0.0):
+        """Plan push ``prop`` from the arms' joint positions ``q``: down onto its start (the tool turned
+        about its axis, up to ``mission.push_start_solutions`` IK solutions, until the stroke can be
+        followed), the stroke (cut short where the arm loses it) and the retreat. Appends what it
+        tried to ``tried``; a :class:`PushAction`, or None."""
+        m, perc = self.mission, self.mission.perception
+        cfg = m.cfg.mission
+        arm = prop.arm
+        band = AllowedRegion(prop.T_start[:3, 3], m.cfg.proposals.push.protect_distance + 0.05, end=prop.T_end[:3, 3])
+        # The pushed object moves ahead of the tool all along the stroke (the proposal keeps the
+        # housing clear of it where the tip meets it): the stroke and the retreat are checked
+        # against the rest of the scene, not against where the object lay before.
+        pushed = perc.segmentation.labels == prop.object
+        down = push = None
+        # The stroke is a straight line from wherever IK put the arm at its start; when the arm cannot
+        # follow it from there, another solution (the tool turned about its axis) may.
+        for k in range(cfg.push_start_solutions):
+            # The closed fingers / the cup push alike turned about the tool axis: each turn is
+            # another IK solution.
+            T_start = prop.T_start @ make_T(rot_z(k * np.pi / cfg.push_start_solutions))
+            down = m.plan(PlanRequest(arm, q, target=T_start, approach=cfg.push_approach, cloud=piled, seed=m.seed + 17 * k),
+                          "push-approach")
+            tried.append({"arm": arm, "object": prop.object, "score": round(float(prop.score), 4), "turn": k,
+                          "ok": down.success, "reason": down.reason, **({"raised_m": round(raised_m, 4)} if raised_m else {})})
+            if not down.success:
+                if down.status is PlanStatus.IK_IN_COLLISION:
+                    continue  # the arm hit something at the start (a bin's wall): the tool turned may not
+                break
+            q1 = m.robot.compose({arm: down.trajectory.q[-1]}, q)
+
+            def plan_stroke(p, q1=q1, band=band):
+                return m.plan(PlanRequest(arm, q1, stroke=p.T_end[:3, 3] - p.T_start[:3, 3], cloud=cloud, exclude=pushed,
+                                          allow=band, speed=cfg.push_speed, seed=m.seed), "push-stroke")
+
+            push = plan_stroke(prop)
+            if push.success:
+                break
+            tried[-1].update(ok=False, reason=f"stroke: {push.reason}")
+            cut = self._cut_stroke(prop, push)
+            if cut is not None:
+                push = plan_stroke(cut)
+                if push.success:
+                    tried[-1].update(ok=True, reason=f"stroke cut to {cut.stroke + m.cfg.proposals.push.protect_distance:.3f} m")
+                    prop = cut
+                    break
+        if down is None or not down.success or push is None or not push.success:
+            return None
+        q2 = m.robot.compose({arm: push.trajectory.q[-1]}, q)
+        up = m.plan(PlanRequest(arm, q2, stroke=np.array([0.0, 0.0, cfg.push_retreat]), cloud=cloud, exclude=pushed,
+                                allow=AllowedRegion(prop.T_end[:3, 3], 0.08), seed=m.seed), "push-retreat")
+        trajs = [down.trajectory, push.trajectory] + ([up.trajectory] if up.success else [])
+        return PushAction(arm, prop, prop.object, perc.tracked[prop.object], trajs)
+
+    def _raised(self, prop):
+        """The push ``prop`` with the tool's lowest point at the object's raised push height
+        (:func:`~perception.push_proposals.raised_push_height`: half its observed height, at most
+        ``proposals.push.raise_height``) when that is at least ``MIN_PUSH_RAISE`` over the
+        proposal's; else None. The housing rises with the tool, farther from what the proposal kept it
+        clear of."""
+        m, perc = self.mission, self.mission.perception
+        seg = perc.segmentation
+        pts = perc.capture.cloud[seg.labels == prop.object]
+        pcfg = m.cfg.proposals.push
+        if pcfg.raise_height <= 0.0 or len(pts) == 0:
+            return None
+        n, c = np.asarray(seg.table_normal, float), float(seg.table_offset)
+        h = raised_push_height(pts @ n - c, pcfg)
+        if h is None:
+            return None
+        tool = push_tool(m.tools[prop.arm].kind, _gripper(), suction_geometry(m.cfg.robot.suction_cup_radius))
+        table_z = c / max(float(n[2]), 1e-6)
+        low = float(prop.T_start[2, 3] + np.min((tool.tip @ prop.T_start[:3, :3].T)[:, 2])) - table_z
+        dz = h - low
+        if dz < MIN_PUSH_RAISE:
+            return None
+        T_start, T_end = prop.T_start.copy(), prop.T_end.copy()
+        T_start[2, 3] += dz
+        T_end[2, 3] += dz
+        return replace(prop, T_start=T_start, T_end=T_end)
 
     def _cut_stroke(self, prop, failed):
         """The push ``prop`` with its stroke cut short of where the arm could no longer follow it

@@ -1206,6 +1206,7 @@ class PushProposalConfig:
     protect_distance: float  # [m] gap between the tool and the object's far side at the stroke start
     height: float  # [m] height of the tool's lowest point above the table during the stroke, at most (half the object's height, when lower)
     min_height: float  # [m] ... and at least
+    raise_height: float  # [m] out of reach at the push height, the tool's lowest point at half the object's height up to this (0: never)
     stroke_step: float  # [m] stroke lengths are tried in steps of this
     max_stroke: float  # [m] longest stroke
     overshoot: float  # [m] pushed this much farther than the first length that reaches
@@ -1226,6 +1227,7 @@ class PushProposalConfig:
         _check(0.0 <= self.protect_distance <= 0.1, "protect_distance", f"must be in [0, 0.1] m, got {self.protect_distance}")
         _check(0.0 <= self.height <= 0.1, "height", f"must be in [0, 0.1] m, got {self.height}")
         _check(0.0 <= self.min_height <= self.height, "min_height", f"must be in [0, height = {self.height}] m, got {self.min_height}")
+        _check(0.0 <= self.raise_height <= 0.1, "raise_height", f"must be in [0, 0.1] m, got {self.raise_height}")
         _check(0.005 <= self.stroke_step <= 0.1, "stroke_step", f"must be in [0.005, 0.1] m, got {self.stroke_step}")
         _check(self.stroke_step <= self.max_stroke <= 1.0, "max_stroke", f"must be in [stroke_step, 1.0] m, got {self.max_stroke}")
         _check(0.0 <= self.overshoot <= 0.2, "overshoot", f"must be in [0, 0.2] m, got {self.overshoot}")

@@ -242,6 +242,11 @@ proposals:
     protect_distance: 0.02         # [m]
     height: 0.004                  # [m] lowest tool point above the table (below the top of a lying pen) ...
     min_height: 0.0015             # [m] ... or half the object's observed height down to this (a 3 mm wire clip: ridden over at 4 mm)
+    # Near the reach limit an arm reaches farther out a centimetre or two over the table than at it
+    # (a lying bottle's push starts 3 mm beyond the suction arm at 10 mm planned at 20 mm): a push out
+    # of reach at the push height is tried (proposed, and planned again) with the tool's lowest point
+    # at half the object's observed height, up to this, when that is 4 mm or more higher (0: never).
+    raise_height: 0.02             # [m]
     stroke_step: 0.02              # [m]
     max_stroke: 0.30               # [m]
     overshoot: 0.03                # [m]

@@ -27,7 +27,11 @@ the paper is built from the segmentation:
   ``path_clearance`` clear of the pushed object when the tip meets it, the tool riding higher (up
   to half the object's height) where a tall object needs it, and of every other instance along the
   stroke: a housing over a tall object presses on its top. Where no reachable pose keeps it clear,
-  the least tilted reachable one at the push height is proposed as a shove (below).
+  the least tilted reachable one at the push height is proposed as a shove (below). Where no pose at
+  the push height is reachable, the same poses are tried at the raised height (half the object's
+  observed height, at most ``raise_height``, when 4 mm or more higher: :func:`raised_push_height`):
+  near its reach limit an arm reaches farther out over the table than at it (a lying bottle's push
+  start 3 mm beyond the suction arm at 10 mm is reached at 20 mm).
 
 Image form ``(x, y, theta, d)``: start pixel, direction in the image [rad] and length [px]; world form
 ``(x1, y1, x2, y2)``: the tool's start and end on the table [m]. Reach is the injected
@@ -56,6 +60,8 @@ from robot.yumi.description import load_data
 Reachable = Callable[[str, np.ndarray], np.ndarray]
 #: Score factor of a push whose stroke does not bring the object into reach.
 _NO_REACH_FACTOR = 0.25
+#: [m] A raised push height is tried only this much or more over the push height.
+MIN_PUSH_RAISE = 0.004
 #: Pushes kept per instance (best first).
 _PER_INSTANCE = 3
 
@@ -243,6 +249,8 @@ def propose_pushes(
         c = np.asarray(inst.centroid, dtype=float)[:2]
         h_push = push_height(heights[own], cfg)
         h_top = _object_top(heights[own], cfg)
+        h_raised = raised_push_height(heights[own], cfg)
+        push_heights = (h_push,) if h_raised is None else (h_push, h_raised)
         others = obstacle.copy()
         others[own] = False
         other_xy, other_h = pts[others, :2], heights[others]
@@ -281,19 +289,23 @@ def propose_pushes(
                     if tool_ploughs and cfg.plough_factor <= 0.0:
                         continue
                     # The least tilted reachable pose whose housing keeps clear; failing that, the least
-                    # tilted reachable one at the push height, as a shove (its housing touches).
+                    # tilted reachable one at the push height, as a shove (its housing touches). None
+                    # reachable at the push height: the same at the raised height (farther out).
                     T = touching = None
-                    for tilt, lean in _tilt_options(cfg):
-                        Tc = _frames_clear_of_object(own_pts, start, end, u, tool, tilt, lean, arm, table_z, h_push,
-                                                     h_top, cfg)
-                        if (Tc is not None and np.all(reachable(arm, Tc))
-                                and not _housing_hits_others(blocking, Tc[0], Tc[-1], u, tool, cfg)):
-                            T = Tc
-                            break
-                        if touching is None:
-                            Tt = push_frames(start, end, u, tool, tilt, arm, table_z, h_push, lean=lean)
-                            if np.all(reachable(arm, Tt)) and not _housing_hits_others(fixtures, Tt[0], Tt[-1], u, tool, cfg):
-                                touching = Tt
+                    for h in push_heights:
+                        for tilt, lean in _tilt_options(cfg):
+                            Tc = _frames_clear_of_object(own_pts, start, end, u, tool, tilt, lean, arm, table_z, h,
+                                                         h_top, cfg)
+                            if (Tc is not None and np.all(reachable(arm, Tc))
+                                    and not _housing_hits_others(blocking, Tc[0], Tc[-1], u, tool, cfg)):
+                                T = Tc
+                                break
+                            if touching is None:
+                                Tt = push_frames(start, end, u, tool, tilt, arm, table_z, h, lean=lean)
+                                if np.all(reachable(arm, Tt)) and not _housing_hits_others(fixtures, Tt[0], Tt[-1], u, tool, cfg):
+                                    touching = Tt
+                        if T is not None or touching is not None:
+                            break  # the raised height only where nothing at the push height is reachable
                     presses = T is None
                     T = touching if presses else T
                     if T is None or (presses and cfg.plough_factor <= 0.0):
@@ -303,7 +315,8 @@ def propose_pushes(
                     score *= 1.0 if reaches else _NO_REACH_FACTOR
                     if shove:
                         score *= cfg.plough_factor
-                    image = _image_form(project, start, end, table_z + h_push) if project else None
+                    low = float(T[0, 2, 3] + np.min((tool.tip @ T[0, :3, :3].T)[:, 2])) - table_z
+                    image = _image_form(project, start, end, table_z + low) if project else None
                     cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
                     shoves.append(shove)
         if not all(shoves):  # a clean push exists: no shoving
@@ -393,6 +406,16 @@ def push_height(heights: np.ndarray, cfg: PushProposalConfig) -> float:
     ``heights`` [m] above it: half the object's observed height (its 95th percentile, against a stray
     high point), between ``cfg.min_height`` and ``cfg.height``."""
     return float(np.clip(0.5 * _object_top(heights, cfg), cfg.min_height, cfg.height))
+
+
+def raised_push_height(heights: np.ndarray, cfg: PushProposalConfig) -> float | None:
+    """[m] The raised push height of an object whose points stand ``heights`` [m] over the table:
+    half its observed height, at most ``cfg.raise_height``, when that is at least
+    :data:`MIN_PUSH_RAISE` over :func:`push_height`; else None. Near the reach limit the arm reaches
+    farther out a centimetre or two over the table than at it; the tip still meets the object at or
+    below its middle."""
+    h = min(0.5 * _object_top(heights, cfg), cfg.raise_height)
+    return float(h) if h >= push_height(heights, cfg) + MIN_PUSH_RAISE else None
 
 
 def _directions(c: np.ndarray, centre: np.ndarray, target_arm: str, cfg: PushProposalConfig):

@@ -782,6 +782,58 @@ def test_a_push_whose_start_collides_tries_the_tool_turned(tmp_path):
     assert np.isfinite(pushes[0]["score"])
 
 
+def _lying_cylinder_mission(tmp_path, radius: float, xyz, overrides: dict | None = None):
+    """A kinematic mission on one cylinder of ``radius`` [m], 12 cm long, lying at ``xyz`` (world)."""
+    from executive.config import load_config
+    from executive.mission import Mission
+    from robot.scene import load_scene
+
+    x, y, _ = xyz
+    scene = tmp_path / "cylinder.yaml"
+    scene.write_text(f"objects:\n  - {{name: bottle, shape: cylinder, size: [{radius}, 0.12], mass: 0.1,"
+                     f" pose: {{xyz: [{x}, {y}, {radius}], rpy: [0, 1.5708, 0]}}}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}, **(overrides or {})})
+    return Mission(cfg, load_scene(scene, cfg), seed=0, out_dir=tmp_path / "run", max_attempts=1)
+
+
+@pytest.mark.parametrize("radius, raise_to", [(0.02, 0.02), (0.02, 0.0), (0.005, 0.02)])
+def test_a_push_beyond_reach_at_the_table_is_tried_with_the_tool_higher(tmp_path, radius, raise_to):
+    """A lying bottle (4 cm thick) on the suction arm's side is pushed to the gripper. When the arm
+    cannot reach the push's start at the proposal's height (here every start with the tool's lowest
+    point under 12 mm is refused), SelectPush plans the same push again with the tool at half the
+    bottle's height, up to 2 cm (``proposals.push.raise_height``), and pushes; a 1 cm pen, whose middle is
+    under 4 mm higher, and the option off get no such retry."""
+    from planning.motion import PlanStatus, _fail
+
+    m = _lying_cylinder_mission(tmp_path, radius, (0.36, 0.42, radius), {"proposals": {"push": {"raise_height": raise_to}}})
+    plan, starts = m.plan, []
+
+    def low_starts_beyond_reach(request, purpose):
+        if purpose == "push-approach":
+            low = float(request.target[2, 3])  # the cup's rim centre; a tilted cup's lowest point is lower still
+            starts.append(low)
+            if low < 0.012:
+                return _fail(PlanStatus.NO_IK, "ik", "no convergence (test)", {})
+        return plan(request, purpose)
+
+    m.plan = low_starts_beyond_reach
+    m.run(max_ticks=400)
+    events = read_events(tmp_path / "run" / "mission.jsonl")
+    selects = [e for e in events if e["event"] == "select" and (e.get("kind") == "push" or e.get("action") == "push")]
+    assert selects and starts
+    tried = [t for e in selects for t in e["tried"]]
+    raised = [t for t in tried if "raised_m" in t]
+    if radius > 0.01 and raise_to > 0:
+        # Raised by at least MIN_PUSH_RAISE, the tool's lowest point at most at the bottle's middle.
+        assert raised and all(0.004 <= t["raised_m"] <= raise_to for t in raised), raised
+        assert max(starts) >= 0.012 > min(starts)
+        assert any(t["ok"] for t in raised) and not any(t["ok"] for t in tried if "raised_m" not in t)
+        assert any(e["event"] == "push" and e["ok"] for e in events)
+    else:
+        assert not raised and not any(t["ok"] for t in tried)
+        assert not any(e["event"] == "push" for e in events)
+
+
 @pytest.mark.parametrize("method", ["depth_edges", "oracle"])
 def test_a_missions_captures_carry_object_ids_only_for_the_oracle(tmp_path, method):
     """The mission's scorer decides whether its captures render the simulator's object ids: the

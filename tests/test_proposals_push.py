@@ -72,6 +72,55 @@ def test_push_height_is_half_the_object_down_to_the_minimum(cfg):
     assert push_height(np.r_[np.full(99, 0.005), 0.05], c) == pytest.approx(0.0025, abs=1e-4)
 
 
+def test_raised_push_height_is_half_the_object_up_to_the_limit_or_none(cfg):
+    import dataclasses
+
+    from perception.push_proposals import MIN_PUSH_RAISE, raised_push_height
+
+    c = cfg.proposals.push
+    assert raised_push_height(np.full(50, 0.040), c) == pytest.approx(0.020)  # a lying bottle: at its axis
+    assert raised_push_height(np.full(50, 0.066), c) == pytest.approx(c.raise_height)  # a lying can: at most
+    # Not 4 mm over the push height: no raised push (a pen, a wire clip).
+    assert raised_push_height(np.full(50, 0.010), c) is None
+    assert raised_push_height(np.full(50, 0.004), c) is None
+    assert raised_push_height(np.full(50, 2 * (c.height + MIN_PUSH_RAISE)), c) == pytest.approx(c.height + MIN_PUSH_RAISE)
+    assert raised_push_height(np.full(50, 0.040), dataclasses.replace(c, raise_height=0.0)) is None
+
+
+def test_a_push_out_of_reach_at_the_table_is_proposed_with_the_tool_higher(cfg):
+    """A lying bottle where only the suction arm reaches, with an arm that reaches its push start only
+    12 mm or more over the table: the push is proposed at the raised height (half the bottle's,
+    2 cm), not at 4 mm; with ``raise_height: 0`` none is."""
+    import dataclasses
+
+    from perception.push_proposals import push_tool
+
+    bottle = trimesh.creation.cylinder(radius=0.02, height=0.12, sections=48)
+    T = trimesh.transformations.rotation_matrix(np.pi / 2, [0, 1, 0])
+    T[:3, 3] = [0.36, 0.42, 0.02]
+    bottle.apply_transform(T)
+    obs = overhead([bottle])
+    tool = push_tool("suction", AnalyticScorer(cfg).gripper, AnalyticScorer(cfg).suction)
+
+    def high_reach(arm, T):
+        T = np.asarray(T)
+        low = T[:, 2, 3] + np.min(np.einsum("kj,nij->nki", tool.tip, T[:, :3, :3])[..., 2], axis=1)
+        return band_reach(arm, T) & (low >= 0.012)
+
+    def pushes(raise_height):
+        c = dataclasses.replace(cfg, proposals=dataclasses.replace(
+            cfg.proposals, push=dataclasses.replace(cfg.proposals.push, raise_height=raise_height)))
+        props = AnalyticScorer(c).score(obs, reachable=lambda arm, T: band_reach(arm, T) if arm == "right" else high_reach(arm, T))
+        return [p for p in props.pushes if p.arm == "left"]
+
+    raised = pushes(0.02)
+    assert raised
+    for p in raised:
+        low = p.T_start[2, 3] + float(np.min((tool.tip @ p.T_start[:3, :3].T)[:, 2]))
+        assert 0.012 <= low <= 0.02 + 1e-6, low
+    assert not pushes(0.0)
+
+
 def test_a_thin_wire_on_the_suction_side_is_pushed_at_its_middle(cfg, scorer):
     """A wire clip lying flat (5 mm tall) where only the suction arm reaches: it has grasps (the pads
     cover its whole height with the fingertips at the table), so it is pushed toward the gripper,
