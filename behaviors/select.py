@@ -459,14 +459,13 @@ class SelectPush(JobLeaf):
         pcfg = m.cfg.proposals.push
         if pcfg.raise_height <= 0.0 or len(pts) == 0:
             return None
-        n, c = np.asarray(seg.table_normal, float), float(seg.table_offset)
-        h = raised_push_height(pts @ n - c, pcfg)
+        h = raised_push_height(seg.table_height(pts), pcfg)
         if h is None:
             return None
         tool = push_tool(m.tools[prop.arm].kind, _gripper(), suction_geometry(m.cfg.robot.suction_cup_radius))
-        table_z = c / max(float(n[2]), 1e-6)
-        low = float(prop.T_start[2, 3] + np.min((tool.tip @ prop.T_start[:3, :3].T)[:, 2])) - table_z
-        dz = h - low
+        # The tool's lowest point over the table's height, as the proposal's frames were built.
+        table_z = float(seg.table_offset) / max(float(seg.table_normal[2]), 1e-6)
+        dz = h - (float(prop.T_start[2, 3]) + tool.lowest_z(prop.T_start[:3, :3]) - table_z)
         if dz < MIN_PUSH_RAISE:
             return None
         T_start, T_end = prop.T_start.copy(), prop.T_end.copy()

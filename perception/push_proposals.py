@@ -80,6 +80,11 @@ class PushTool:
     housing_z: float
     housing_height: float
 
+    def lowest_z(self, R: np.ndarray) -> float:
+        """[m] Height of the tool's lowest point over its TCP with the tool turned by ``R`` (3, 3)
+        (world from TCP)."""
+        return float(np.min((self.tip @ np.asarray(R, float).T)[:, 2]))
+
 
 def push_tool(kind: str, gripper: GripperGeometry, suction: SuctionGeometry) -> PushTool:
     """The closed gripper's fingertips or the suction cup's rim as a pusher."""
@@ -196,7 +201,7 @@ def push_frames(start_xy: np.ndarray, end_xy: np.ndarray, direction: np.ndarray,
         x = normalize(x - (x @ z) * z)
         y = np.cross(z, x)
         R = np.column_stack([x, y, z])
-        low = float(np.min((tool.tip @ R.T)[:, 2]))
+        low = tool.lowest_z(R)
         out[i, :3, :3] = R
         out[i, :3, 3] = [p[0], p[1], table_z + height - low]
         out[i, 3, 3] = 1.0
@@ -315,8 +320,7 @@ def propose_pushes(
                     score *= 1.0 if reaches else _NO_REACH_FACTOR
                     if shove:
                         score *= cfg.plough_factor
-                    low = float(T[0, 2, 3] + np.min((tool.tip @ T[0, :3, :3].T)[:, 2])) - table_z
-                    image = _image_form(project, start, end, table_z + low) if project else None
+                    image = _image_form(project, start, end, T[0, 2, 3] + tool.lowest_z(T[0, :3, :3])) if project else None
                     cands.append(PushProposal(arm, inst_id, T[0], T[-1], u, stroke, score, target_arm, reaches, image))
                     shoves.append(shove)
         if not all(shoves):  # a clean push exists: no shoving
