@@ -63,11 +63,16 @@ class JobLeaf(MissionLeaf):
 class Move:
     """Start these trajectories (one per arm, together); done when every arm has stopped. ``watch()``,
     when given, is called at every poll while they run: a non-empty text stops the arms (a braked stop)
-    and fails the script with that reason (e.g. the object fell out of the tool on the way)."""
+    and fails the script with that reason (e.g. the object fell out of the tool on the way).
+    ``blocked_ok()``, when given, is asked when supervision stopped an arm because something was in
+    the way: True lets the script go on, as if the move were done, once the arms have come to rest
+    where they stopped (its purpose reached already: a carried object stopped by the pile in its bin,
+    over the bin)."""
 
     trajectories: list[Trajectory]
     label: str = "move"
     watch: Callable[[], str] | None = None
+    blocked_ok: Callable[[], bool] | None = None
 
 
 @dataclass
@@ -182,6 +187,7 @@ class ScriptRunner:
         self._job = None  # a Planned step's planning job
         self._move = None  # a Planned step's trajectory
         self._checked = ""  # a Check step's verdict
+        self._stopped_at: dict[int, float] = {}  # [s] when a Move that goes on after a block stopped, by id(step)
         self.reason = ""
 
     def _start(self, step) -> None:
@@ -267,14 +273,7 @@ class ScriptRunner:
     def _done(self, step) -> tuple[bool, str]:
         b = self.mission.backend
         if isinstance(step, Move):
-            done, why = self._moved(step.trajectories)
-            if not done and step.watch is not None:
-                why = step.watch()
-                if why:
-                    for traj in step.trajectories:
-                        b.stop(traj.arm)
-                    return True, why
-            return done, why
+            return self._move_done(step)
         if isinstance(step, ToolCommand):
             return (not b.tool(step.arm).busy) or b.time_s >= self._t_end[id(step)] - 1e-9, ""
         if isinstance(step, Together):
@@ -319,6 +318,44 @@ class ScriptRunner:
             if s.phase is MotionPhase.FAILED:
                 self.mission.motion_blocked(traj, s)
         return True, "; ".join(f"{s.arm}: {s.phase.value} ({s.reason})" for s in bad)
+
+    def _move_done(self, step: Move) -> tuple[bool, str]:
+        b = self.mission.backend
+        if id(step) not in self._stopped_at:
+            done, why = self._moved(step.trajectories)
+            if not done and step.watch is not None:
+                why = step.watch()
+                if why:
+                    for traj in step.trajectories:
+                        b.stop(traj.arm)
+                    return True, why
+            if not (done and why and step.blocked_ok is not None and self._all_blocked(step.trajectories) and step.blocked_ok()):
+                return done, why
+            self._stopped_at[id(step)] = b.time_s  # blocked, but it may go on from there
+        if not self._still(step):
+            return False, ""
+        for traj in step.trajectories:
+            b.hold_here(traj.arm)
+        return True, ""
+
+    def _still(self, step: Move) -> bool:
+        """Whether the arms of a move that went on after a block have come to rest where supervision
+        left them (backed off a little, perhaps still pressed against what stopped them): every joint
+        slower than ``control.tracking.settle_speed_rad_s``, or ``settle_timeout_s`` after the block.
+        What the script plans next starts from there."""
+        b = self.mission.backend
+        tol = b.cfg.control.tracking
+        if b.time_s >= self._stopped_at[id(step)] + tol.settle_timeout_s - 1e-9:
+            return True
+        if all(np.max(np.abs(b.qd(t.arm))) < tol.settle_speed_rad_s for t in step.trajectories):
+            return True
+        self.mission.wait_sim(b.control_period_s)  # the world goes on meanwhile
+        return False
+
+    def _all_blocked(self, trajectories) -> bool:
+        """Whether every arm of these finished trajectories that did not succeed was stopped by a contact."""
+        bad = [s for s in (self.mission.backend.motion(t.arm) for t in trajectories) if not s.succeeded]
+        return bool(bad) and all(s.blocked for s in bad)
 
     def move_elapsed(self, t_s: float) -> float | None:
         """[s] into the current step at sim time ``t_s`` when it is a Move under way; None otherwise."""

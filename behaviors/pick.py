@@ -39,6 +39,9 @@ HAND_NOT_EMPTY = "hand not empty"
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
 CARRY_WALL_CLEARANCE = 0.01
+# [m] how far inside a bin's walls a held object's centre must be for a carry stopped by a contact to
+# release it where it stopped (the pile in the bin stopped it)
+BIN_DROP_MARGIN = 0.01
 #: [m] a blocked arm backs out the way it came until its tool is this far away, through waypoints this
 #: far apart [m], this fast [-, of the joint limits]
 BACK_OUT_DISTANCE = 0.06
@@ -254,6 +257,16 @@ class Verify(MissionLeaf):
         return self.fail("verify", f"{outcome.failure}: {outcome.reason}")
 
 
+def centre_inside_bin(m, arm: str, attached, T_world_tcp: np.ndarray) -> bool:
+    """Whether the centre of the held object's box (``attached``, the tool at ``T_world_tcp``) lies
+    above ``arm``'s bin at least ``BIN_DROP_MARGIN`` inside its walls, seen from above: dropped there,
+    the object falls into the bin (onto a wall's top at worst, from which it tips inward)."""
+    d = m.cfg.world.dropoff
+    T = np.asarray(T_world_tcp, float) @ np.asarray(attached.T_tcp_object, float)
+    half = 0.5 * np.asarray(d.bin_size[:2], float) - BIN_DROP_MARGIN
+    return bool(np.all(np.abs(T[:2, 3] - np.asarray(getattr(d, arm), float)) <= half))
+
+
 class CarryWatch:
     """The tool sensors during one carry to the bin (of ``action``), also once it goes on in the
     background: the attempt's outcome is logged from here."""
@@ -262,6 +275,7 @@ class CarryWatch:
         self.mission, self.action = mission, action
         self.held_over_bin = False  # the last look during the carry saw the object held above the bin
         self.background = False
+        self.stopped_over_bin = False  # a contact stopped the carry with the object over the bin: released there
 
     def _over_bin(self) -> bool:
         return tool_over_bin(self.mission, self.action.arm)
@@ -281,6 +295,20 @@ class CarryWatch:
             return ""
         return self._dropped(outcome)
 
+    def release_where_stopped(self) -> bool:
+        """Asked when a contact stopped the carry: whether to release the object where the arm came to
+        rest. So when the held object's centre is over the bin, inside its walls: what stopped it is
+        what the bin holds already (the camera does not see into the bins, and their piles grow during
+        a mission), and the object drops in from there as from the release pose."""
+        m, a = self.mission, self.action
+        T = m.backend.T_world_tcp(a.arm)
+        if a.attached is None:
+            inside = tool_over_bin(m, a.arm)
+        else:
+            inside = centre_inside_bin(m, a.arm, a.attached, T)
+        self.stopped_over_bin = bool(inside)
+        return self.stopped_over_bin
+
     def still_holding(self) -> str:
         """The tool sensors over the bin, before the release: the attempt's outcome."""
         m, a = self.mission, self.action
@@ -296,7 +324,8 @@ class CarryWatch:
     def _delivered(self, sensor: str) -> None:
         m, a = self.mission, self.action
         log_attempt(m, a, True, sensor=sensor, engaged=a.engaged, lifted=a.lifted, tcp_error_m=round(a.engaged_error_m, 4),
-                    **({"background": True} if self.background else {}))
+                    **({"background": True} if self.background else {}),
+                    **({"stopped_over_bin": True} if self.stopped_over_bin else {}))
 
     def _dropped(self, outcome) -> str:
         """Fail the attempt as a drop in transit; the reason stops the carry."""
@@ -341,7 +370,7 @@ class Place(ScriptLeaf):
         watch = CarryWatch(m, a)
 
         def script(moves) -> Script:
-            return Script([Move([t], label="to bin", watch=watch.watch) for t in moves]
+            return Script([Move([t], label="to bin", watch=watch.watch, blocked_ok=watch.release_where_stopped) for t in moves]
                           + [Check(watch.still_holding, label="over the bin"),
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                              LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")],

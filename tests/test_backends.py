@@ -439,3 +439,41 @@ def test_an_arm_that_let_go_starts_its_next_motion_only_once_the_object_fell_cle
         be.step()
     assert started is not None and started >= t0 + 0.3 - 1e-9
     assert be.motion("right").succeeded
+
+
+@pytest.mark.parametrize("go_on", [True, False])
+def test_a_move_stopped_by_a_contact_goes_on_only_when_its_blocked_ok_says_so(cfg, robot_model, home_q, go_on):
+    """A Move's ``blocked_ok`` is asked when supervision stopped its arm on a contact (the gripper
+    coming down onto a 9 cm wide box, 6 cm high): True lets the script go on from where the arm came to rest, False
+    fails it as before; a move that ran through is never asked."""
+    from py_trees.common import Status
+
+    from types import SimpleNamespace
+
+    from behaviors.base import Check, Move, Script, ScriptRunner
+
+    arm, xy = "right", GRIP_XY
+    be = MujocoBackend(World.build(cfg, [_box("block", (0.09, 0.09, 0.06), xy, mass=2.0)]), cfg)
+    be.set_arm(arm, solve(robot_model, arm, top_down(xy[0] + 0.1, xy[1], 0.12), home_q))
+    be.run_for(0.1)
+    over = line(robot_model, arm, be.q(arm), home_q, (xy[0], xy[1], 0.12), be.control_period_s)
+    down = line(robot_model, arm, over.q[-1], home_q, (xy[0], xy[1], 0.02), be.control_period_s)
+    asked, checked = [], []
+
+    def blocked_ok():
+        asked.append(be.T_world_tcp(arm)[2, 3])
+        return go_on
+
+    noted = []
+    mission = SimpleNamespace(backend=be, arm_still_until={"left": 0.0, "right": 0.0}, background={}, off_plan=set(),
+                              motion_blocked=lambda traj, status: noted.append(traj), wait_sim=lambda s: None)
+    runner = ScriptRunner(mission, Script([Move([over], label="over", blocked_ok=blocked_ok), Move([down], label="down", blocked_ok=blocked_ok),
+                                         Check(lambda: checked.append(be.time_s) or "", label="after")]))
+    while (status := runner.advance()) is Status.RUNNING:
+        be.step()
+    assert be.motion(arm).blocked and len(asked) == 1 and noted == [down]  # asked once, for the blocked move only
+    assert asked[0] > 0.06  # stopped on the box, not through it
+    if go_on:
+        assert status is Status.SUCCESS and len(checked) == 1
+    else:
+        assert status is Status.FAILURE and "down: " in runner.reason and "blocked" in runner.reason and not checked

@@ -1318,3 +1318,52 @@ def test_a_push_lost_before_the_object_would_move_far_is_not_cut(tmp_path):
     strokes, events = _pen_mission_with_lost_strokes(tmp_path, 0.05, first_only=False, max_ticks=200)
     assert strokes and all(s > 0.05 for s in strokes)  # never a cut one
     assert not any(e["event"] == "push" for e in events)
+
+
+def test_a_carry_stopped_by_the_pile_in_its_bin_lets_go_there(tmp_path):
+    """The camera does not see into the bins: a 17 cm block standing in the gripper arm's bin (20 kg,
+    put there after the scene settled, off its centre) stops the carry of a grasped box, whose bottom hangs under the
+    fingers at the 20 cm release height, with the box's centre over the bin. The arm comes to rest,
+    lets go where it stopped and stays there (held where it rests, so that the plans made meanwhile
+    start where it is): the attempt succeeds (``stopped_over_bin``), no motion fails and the box lies
+    in the bin. Where a stopped carry may let go: the held box's centre 1 cm or more inside the bin's
+    walls."""
+    import mujoco
+
+    from behaviors.pick import BIN_DROP_MARGIN, centre_inside_bin
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.collision_world import AttachedObject
+    from robot.scene import load_scene
+    from robot.transforms import make_T
+
+    scene = tmp_path / "post.yaml"
+    scene.write_text("objects:\n  - {name: box, shape: box, size: [0.04, 0.04, 0.03], mass: 0.25, pose: {xyz: [0.40, -0.15, 0.015]}}\n"
+                     "  - {name: post, shape: box, size: [0.05, 0.05, 0.17], mass: 20.0, friction: 1.5,"
+                     " pose: {xyz: [0.50, 0.30, 0.025], rpy: [0, 1.5708, 0]}}\n")
+    cfg = load_config(overrides={"robot": {"backend": "mujoco"}, "mission": {"pictures": False}})
+    out = tmp_path / "out"
+    m = Mission(cfg, load_scene(scene, cfg), seed=0, method="grasp-only", out_dir=out, max_attempts=1)
+    d, be = cfg.world.dropoff, m.backend
+    centre, half = np.asarray(d.right, float), 0.5 * np.asarray(d.bin_size[:2], float)
+    joint = be.model.body_jntadr[be._object_bodies["post"]]
+    qa, va = be.model.jnt_qposadr[joint], be.model.jnt_dofadr[joint]
+    # Standing on the bin's floor, 3 cm from its centre away from where the carry comes in: the box
+    # is stopped over the bin's middle and falls beside the block.
+    be.data.qpos[qa:qa + 7] = [centre[0] - 0.025, centre[1] - 0.017, 0.091, 1.0, 0.0, 0.0, 0.0]
+    be.data.qvel[va:va + 6] = 0.0
+    mujoco.mj_forward(be.model, be.data)
+    be.run_for(0.5)
+    summary = m.run()  # a motion planned before the arm came to rest would raise when it starts
+    events = read_events(out / "mission.jsonl")
+    attempts = [e for e in events if e["event"] == "attempt"]
+    assert [(e["object"], e["success"], e.get("stopped_over_bin")) for e in attempts] == [("box", True, True)]
+    assert not [e for e in events if e["event"] == "failure"]
+    p = be.object_poses()["box"][:3, 3]
+    assert np.all(np.abs(p[:2] - centre) <= half) and p[2] < d.bin_size[2]
+    assert summary["successes"] == 1 and "box" in summary.get("removed_objects", ["box"])
+    held = AttachedObject("right", (0.02, 0.02, 0.015), make_T(None, [0.0, 0.0, 0.015]))
+    inside = half[0] - BIN_DROP_MARGIN
+    for dx, ok in [(0.0, True), (inside - 1e-4, True), (inside + 1e-3, False), (-inside - 1e-3, False)]:
+        T = make_T(None, [centre[0] + dx, centre[1], 0.2])
+        assert centre_inside_bin(m, "right", held, T) is ok, dx

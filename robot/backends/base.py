@@ -120,6 +120,15 @@ class ArmBackend(ABC):
         self._check_arm(arm)
         self._followers[arm].stop(self.time_s)
 
+    def hold_here(self, arm: str) -> None:
+        """Hold ``arm`` at its measured joints from now on. After supervision stopped it on a contact
+        that stays (the arm at rest against it), so that the contact's going (the tool letting go of
+        what was pressed) does not spring the arm back to where supervision had backed it off to."""
+        self._check_arm(arm)
+        if self._followers[arm].busy:
+            raise BackendError(f"arm {arm} is moving; it can be held where it is only at rest")
+        self._followers[arm].hold(self.q(arm))
+
     # ------------------------------------------------------------------ tools
     @abstractmethod
     def open_gripper(self, arm: str, width_m: float | None = None) -> None:
