@@ -66,8 +66,8 @@ class Move:
     and fails the script with that reason (e.g. the object fell out of the tool on the way).
     ``blocked_ok()``, when given, is asked when supervision stopped an arm because something was in
     the way: True lets the script go on, as if the move were done, once the arms have come to rest
-    where they stopped (its purpose reached already: a carried object stopped by the pile in its bin,
-    over the bin)."""
+    where they stopped, held there (``ArmBackend.hold_here``); its purpose is reached already (a
+    carried object stopped by the pile in its bin, over the bin)."""
 
     trajectories: list[Trajectory]
     label: str = "move"

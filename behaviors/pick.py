@@ -39,8 +39,8 @@ HAND_NOT_EMPTY = "hand not empty"
 TILT_SLACK_RAD = 0.05
 #: [m] a held object's box clears the bin's walls by this (plus the collision padding) on the way in
 CARRY_WALL_CLEARANCE = 0.01
-# [m] how far inside a bin's walls a held object's centre must be for a carry stopped by a contact to
-# release it where it stopped (the pile in the bin stopped it)
+#: [m] how far inside a bin's walls a held object's centre must be for a carry stopped by a contact to
+#: let it go where it stopped (what stopped it is the pile in the bin)
 BIN_DROP_MARGIN = 0.01
 #: [m] a blocked arm backs out the way it came until its tool is this far away, through waypoints this
 #: far apart [m], this fast [-, of the joint limits]
