@@ -106,12 +106,15 @@ class LetGo:
 class Planned:
     """Plan a motion of ``arm`` when this step is reached (from the state then, once the arm is at
     rest), then follow it. ``plan()`` runs as a compute job and returns a Trajectory, or None (nothing
-    to do; with ``required`` that fails the script)."""
+    to do; with ``required`` that fails the script). ``now``: ``plan()`` is called within the tick
+    instead (no job, so also from a carry in the background; a plan that is mostly nothing to do, or
+    a short straight line, which books its own wall time)."""
 
     arm: str
     plan: Callable[[], Trajectory | None]
     label: str = "planned move"
     required: bool = False
+    now: bool = False
 
 
 @dataclass
@@ -293,14 +296,19 @@ class ScriptRunner:
         if isinstance(step, Planned):
             if self._move is not None:
                 return self._moved([self._move])
-            if self._job is None:
+            if step.now:
                 if b.motion(step.arm).busy:
                     return False, ""
-                self._job = self.mission.submit(step.plan, "planning")
-                return False, ""
-            if not self._job.done():
-                return False, ""
-            traj = self._job.result()
+                traj = step.plan()
+            else:
+                if self._job is None:
+                    if b.motion(step.arm).busy:
+                        return False, ""
+                    self._job = self.mission.submit(step.plan, "planning")
+                    return False, ""
+                if not self._job.done():
+                    return False, ""
+                traj = self._job.result()
             if traj is None:
                 return True, "no motion could be planned" if step.required else ""
             self._move = traj

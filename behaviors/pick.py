@@ -309,6 +309,20 @@ class CarryWatch:
         self.stopped_over_bin = bool(inside)
         return self.stopped_over_bin
 
+    def clear_of_pile(self):
+        """After letting go where the pile in the bin stopped the carry: straight up by
+        ``mission.retreat_height`` (the object rests on the pile, between the fingers or against the
+        cup: a move sideways would drag it along). None otherwise, or when that line does not plan.
+        Planned within the tick (:class:`Planned` ``now``); its wall time is booked as planning."""
+        if not self.stopped_over_bin:
+            return None
+        m, a = self.mission, self.action
+        t0 = time.perf_counter()
+        res = m.plan(PlanRequest(a.arm, m.q_full(), stroke=np.array([0.0, 0.0, m.cfg.mission.retreat_height]), seed=m.seed),
+                     "place-clear")
+        m.book_compute(time.perf_counter() - t0, "planning")
+        return res.trajectory if res.success else None
+
     def still_holding(self) -> str:
         """The tool sensors over the bin, before the release: the attempt's outcome."""
         m, a = self.mission, self.action
@@ -373,6 +387,7 @@ class Place(ScriptLeaf):
             return Script([Move([t], label="to bin", watch=watch.watch, blocked_ok=watch.release_where_stopped) for t in moves]
                           + [Check(watch.still_holding, label="over the bin"),
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
+                             Planned(a.arm, watch.clear_of_pile, label="up from the pile", now=True),
                              LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")],
                           data={"handoff": handoff_point(m, a.arm, moves, a.attached) if m.cfg.mission.place_overlap else None,
                                 "watch": watch})

@@ -231,6 +231,12 @@ class Mission:
         self._pending = self._executor.submit(fn)
         return self._pending
 
+    def book_compute(self, duration_s: float, stage: str) -> None:
+        """Book ``duration_s`` [s] of wall time spent outside a compute job (planning within a tick) to
+        ``stage``."""
+        self.compute_s += duration_s
+        self.stage_s[stage] += duration_s
+
     def book_picture(self, duration_s: float) -> None:
         """Book ``duration_s`` [s] of the running job as drawing a picture for people: not compute."""
         self._job_pictures_s += duration_s
@@ -299,9 +305,7 @@ class Mission:
             if checker.touches_other_arm(qt):
                 ok = False
                 break
-        dt = time.perf_counter() - t0
-        self.compute_s += dt
-        self.stage_s["planning"] += dt
+        self.book_compute(time.perf_counter() - t0, "planning")
         return ok
 
     def hold_arm(self, arm: str, duration_s: float) -> None:

@@ -477,3 +477,29 @@ def test_a_move_stopped_by_a_contact_goes_on_only_when_its_blocked_ok_says_so(cf
         assert status is Status.SUCCESS and len(checked) == 1
     else:
         assert status is Status.FAILURE and "down: " in runner.reason and "blocked" in runner.reason and not checked
+
+
+def test_a_planned_step_now_plans_within_the_tick(cfg, motions):
+    """``Planned(..., now=True)`` calls its plan when the step is reached, with no compute job (the
+    mission here has no ``submit``): None is nothing to do and takes no time; a trajectory is
+    followed to its end."""
+    from types import SimpleNamespace
+
+    from py_trees.common import Status
+
+    from behaviors.base import Planned, Script, ScriptRunner
+
+    first, _ = motions
+    traj = next(t for t in first if t.arm == "right")
+    be = MujocoBackend(World.build(cfg), cfg)
+    mission = SimpleNamespace(backend=be, arm_still_until={"left": 0.0, "right": 0.0}, background={}, off_plan=set(),
+                              motion_blocked=lambda traj, status: None)
+    calls = []
+    t0 = be.time_s
+    nothing = ScriptRunner(mission, Script([Planned("right", lambda: calls.append("none") or None, now=True)]))
+    assert nothing.advance() is Status.SUCCESS and be.time_s == t0 and calls == ["none"]
+    runner = ScriptRunner(mission, Script([Planned("right", lambda: calls.append("move") or traj, now=True)]))
+    while runner.advance() is Status.RUNNING:
+        be.step()
+    assert calls == ["none", "move"] and be.motion("right").succeeded
+    assert np.allclose(be.q("right"), traj.q[-1], atol=2e-3)

@@ -215,8 +215,10 @@ def test_short_mujoco_mission_clears_the_table(mujoco_run):
     # The proposal pictures (drawn by default) are booked apart from the compute they show.
     assert summary["pictures_time_s"] > 0.0 and any((out / "perception").glob("proposals_*.png"))
     assert summary["wall_time_s"] < summary["sim_time_s"] + summary["compute_time_s"] + summary["pictures_time_s"]
-    held = [e["object"] for e in read_events(out / "mission.jsonl") if e["event"] == "attempt" and e["success"]]
+    events = read_events(out / "mission.jsonl")
+    held = [e["object"] for e in events if e["event"] == "attempt" and e["success"]]
     assert set(held) == {"cube", "flat_box", "dowel"}
+    assert not [e for e in events if e.get("purpose") == "place-clear"]  # only after a stop on a bin's pile
 
 
 def test_fingers_are_never_wider_on_an_approach_than_it_was_checked_with(mujoco_run):
@@ -1322,12 +1324,12 @@ def test_a_push_lost_before_the_object_would_move_far_is_not_cut(tmp_path):
 
 def test_a_carry_stopped_by_the_pile_in_its_bin_lets_go_there(tmp_path):
     """The camera does not see into the bins: a 17 cm block standing in the gripper arm's bin (20 kg,
-    put there after the scene settled, off its centre) stops the carry of a grasped box, whose bottom hangs under the
-    fingers at the 20 cm release height, with the box's centre over the bin. The arm comes to rest,
-    lets go where it stopped and stays there (held where it rests, so that the plans made meanwhile
-    start where it is): the attempt succeeds (``stopped_over_bin``), no motion fails and the box lies
-    in the bin. Where a stopped carry may let go: the held box's centre 1 cm or more inside the bin's
-    walls."""
+    put there after the scene settled, off its centre) stops the carry of a grasped box, whose bottom
+    hangs under the fingers at the 20 cm release height, with the box's centre over the bin. The arm
+    comes to rest, lets go where it stopped (held where it rests, so that the plans made meanwhile
+    start where it is) and goes straight up from there: the attempt succeeds (``stopped_over_bin``),
+    no motion fails and the box lies in the bin. Where a stopped carry may let go: the held box's
+    centre 1 cm or more inside the bin's walls."""
     import mujoco
 
     from behaviors.pick import BIN_DROP_MARGIN, centre_inside_bin
@@ -1359,6 +1361,9 @@ def test_a_carry_stopped_by_the_pile_in_its_bin_lets_go_there(tmp_path):
     attempts = [e for e in events if e["event"] == "attempt"]
     assert [(e["object"], e["success"], e.get("stopped_over_bin")) for e in attempts] == [("box", True, True)]
     assert not [e for e in events if e["event"] == "failure"]
+    # Let go on the pile, the fingers leave it straight up first (sideways they would drag the box).
+    clear = [e for e in events if e["event"] == "plan" and e["purpose"] == "place-clear"]
+    assert len(clear) == 1 and clear[0]["ok"] and clear[0]["t_sim"] >= attempts[0]["t_sim"]
     p = be.object_poses()["box"][:3, 3]
     assert np.all(np.abs(p[:2] - centre) <= half) and p[2] < d.bin_size[2]
     assert summary["successes"] == 1 and "box" in summary.get("removed_objects", ["box"])
