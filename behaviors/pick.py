@@ -301,12 +301,7 @@ class CarryWatch:
         what the bin holds already (the camera does not see into the bins, and their piles grow during
         a mission), and the object drops in from there as from the release pose."""
         m, a = self.mission, self.action
-        T = m.backend.T_world_tcp(a.arm)
-        if a.attached is None:
-            inside = tool_over_bin(m, a.arm)
-        else:
-            inside = centre_inside_bin(m, a.arm, a.attached, T)
-        self.stopped_over_bin = bool(inside)
+        self.stopped_over_bin = centre_inside_bin(m, a.arm, a.attached, m.backend.T_world_tcp(a.arm))
         return self.stopped_over_bin
 
     def clear_of_pile(self):

@@ -464,8 +464,7 @@ class SelectPush(JobLeaf):
             return None
         tool = push_tool(m.tools[prop.arm].kind, _gripper(), suction_geometry(m.cfg.robot.suction_cup_radius))
         # The tool's lowest point over the table's height, as the proposal's frames were built.
-        table_z = float(seg.table_offset) / max(float(seg.table_normal[2]), 1e-6)
-        dz = h - (float(prop.T_start[2, 3]) + tool.lowest_z(prop.T_start[:3, :3]) - table_z)
+        dz = h - (float(prop.T_start[2, 3]) + tool.lowest_z(prop.T_start[:3, :3]) - seg.table_z)
         if dz < MIN_PUSH_RAISE:
             return None
         T_start, T_end = prop.T_start.copy(), prop.T_end.copy()

@@ -319,7 +319,7 @@ class AnalyticScorer(Scorer):
         table = self.cfg.world.table
         project = obs.project if obs.has_camera else None
         return propose_pushes(obs.points, seg.labels, seg.table_height(obs.points), seg.instances, options, tools, reachable,
-                              self.pcfg.push, table.x_range, table.y_range, seg.table_offset / max(seg.table_normal[2], 1e-6),
+                              self.pcfg.push, table.x_range, table.y_range, seg.table_z,
                               project, self.bin_wall_points)
 
 

@@ -69,6 +69,11 @@ class Segmentation:
                 return inst
         raise KeyError(f"no instance {instance_id}; ids: {', '.join(str(i.id) for i in self.instances)}")
 
+    @property
+    def table_z(self) -> float:
+        """[m] World z of the fitted table plane at x = y = 0 (its height where push frames stand)."""
+        return float(self.table_offset) / max(float(self.table_normal[2]), 1e-6)
+
     def table_height(self, points: np.ndarray) -> np.ndarray:
         """Signed distance [m] of points (..., 3) above the fitted table plane."""
         return np.asarray(points) @ self.table_normal - self.table_offset
