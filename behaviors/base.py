@@ -403,13 +403,19 @@ class Background:
     going on while the tree moves on: the mission advances ``runner`` after every tick and calls
     ``on_done(succeeded, reason)`` when it ends. ``attached``: the object the arm carries (for the
     test against the other arm's motions); ``attempt_open()``: whether the attempt it finishes is still
-    to be logged (it counts against the budget meanwhile)."""
+    to be logged (it counts against the budget meanwhile). ``in_view_until_s`` [s]: the sim time until
+    which the arm may still show in the camera's view (a carry handed over at its start, with
+    ``mission.pick_overlap``; from then on its way keeps out of it); ``instance``: the instance id (of
+    the latest capture) of the object it carries, None when it carries nothing."""
 
     arm: str
     runner: ScriptRunner
     on_done: Callable[[bool, str], None]
     attached: object = None
     attempt_open: Callable[[], bool] = lambda: False
+    in_view_until_s: float = 0.0
+    instance: int | None = None
+    planned_end_q: np.ndarray | None = None  # [rad] where its moves ended as planned when it was handed over
 
     def _moves_left(self) -> list[Trajectory]:
         r = self.runner

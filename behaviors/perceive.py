@@ -34,7 +34,8 @@ class Perception:
     scene had not settled); ``proposals``: the proposals for this step, once made. A step carried
     over from a capture (the scene is that capture's less the objects taken away since, see
     :mod:`perception.scene_change`) holds the capture's step as ``full`` and the instance ids it
-    leaves out as ``removed``."""
+    leaves out as ``removed``. ``partial``: carried over while a carrying arm showed in the view
+    (``mission.pick_overlap``); ``hidden``: the instances it covered, not to be picked from this step."""
 
     capture: object
     observation: object
@@ -46,6 +47,8 @@ class Perception:
     proposals: object = None
     full: "Perception | None" = None
     removed: tuple[int, ...] = ()
+    partial: bool = False
+    hidden: tuple[int, ...] = ()
 
 
 class Retract(ScriptLeaf):
@@ -179,21 +182,60 @@ class Perceive(MissionLeaf):
     there now, carries that capture over: its instances, points and proposals less the removed ones'
     (no capture, segmentation or proposals: about 1.1 s of compute a pick). Anything else that
     changed, or nothing taken away since the step before (a failed attempt that moved nothing), a new
-    capture."""
+    capture.
+
+    With ``mission.pick_overlap`` a carry may go on in the background with its arm still in the view
+    (``Mission.carries_in_view``). The frames then leave out the pixels that arm and its held object
+    cover (``Mission.carry_pixels``), and the latest capture is carried over when the rest shows only
+    removals (the carried object counts as one): a ``partial`` step, its ``hidden`` instances those the
+    arm covers. Anything else waits until the arm has left the view, then captures."""
 
     def initialise(self) -> None:
         m = self.mission
         self._last_depth = None
+        self._last_mask = None
         self._frames = 0
         self._resume_at = None
         self._capturing = False
         self._change = None
         # Sim time has not moved since the latest capture: the scene is the one captured then.
-        self._reuse = m.perception is not None and m.perception.captured_at_s == m.backend.time_s
-        self._future = None if self._reuse else m.submit(self._frame, "sensing")
+        self._reuse = (m.perception is not None and m.perception.captured_at_s == m.backend.time_s
+                       and not (m.perception.partial and m.need_full_view))
+        self._shown = [] if self._reuse else m.carries_in_view()  # carrying arms left out of the frames
+        self._watched = list(self._shown)  # their carries must not end short of the view's edge
+        # The objects they carry (instance ids of the latest capture): taken away, whatever the frames show.
+        self._taken = tuple(m.background[a].instance for a in self._shown if m.background[a].instance is not None)
+        self._future = None
+        if self._reuse:
+            return
+        if self._shown and (m.need_full_view or not self._may_carry_over()):
+            self._wait_for_view()
+        else:
+            self._future = m.submit(self._frame, "sensing")
 
     def _frame(self):
-        return self.mission.sensor.render_depth()
+        """An ideal depth frame and the pixels the carrying arms cover in it (None when there are none).
+        A job: it runs before the carries in the background advance again, so ``_shown`` holds only
+        arms whose carry goes on."""
+        m = self.mission
+        if not self._shown:
+            return m.sensor.render_depth(), None
+        return m.sensor.render_depth(), m.carry_pixels(self._shown)
+
+    def _may_carry_over(self) -> bool:
+        m = self.mission
+        if not m.cfg.mission.carry_over or m.perception is None:
+            return False
+        full = m.perception.full or m.perception
+        return full.reference_depth is not None and full.proposals is not None
+
+    def _wait_for_view(self) -> None:
+        """Perceive the usual way once the carrying arms have left the camera's view."""
+        m = self.mission
+        until = max((m.background[a].in_view_until_s for a in self._shown if a in m.background), default=m.backend.time_s)
+        self._shown, self._frames, self._last_depth, self._last_mask = [], 0, None, None
+        self._capturing, self._future = False, None
+        self._resume_at = m.wait_sim(max(until - m.backend.time_s, 0.0))
 
     def _capture(self, depth: np.ndarray | None) -> Perception:
         """A new capture; ``depth``: the still ideal frame it is taken on (None: not still)."""
@@ -207,9 +249,10 @@ class Perceive(MissionLeaf):
         tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg.instances})
         return Perception(capture, obs, seg, tracked, m.backend.time_s, reference_depth=depth)
 
-    def _carry_over(self, depth: np.ndarray) -> Perception | None:
+    def _carry_over(self, depth: np.ndarray, hidden: np.ndarray | None = None) -> Perception | None:
         """The latest capture less the instances taken away since, when that is all that changed
-        (``depth``: the still ideal frame now); None when a new capture is needed."""
+        (``depth``: the still ideal frame now; ``hidden``: the pixels carrying arms cover in it, None:
+        none); None when a new capture is needed."""
         from perception.cloud import table_volume_mask
         from perception.scene_change import scene_change, without_instances
 
@@ -226,9 +269,11 @@ class Perceive(MissionLeaf):
         table, sensor = m.cfg.world.table, m.cfg.sensor
         region = (table_volume_mask(xyz_ref, table, sensor.crop_z, sensor.crop_margin)
                   | table_volume_mask(xyz_now, table, sensor.crop_z, sensor.crop_margin))
+        taken = self._taken if hidden is not None else ()
         change = scene_change(full.reference_depth, depth, xyz_ref, xyz_now, full.capture.cloud_pixel, seg.labels, seg.table_normal,
                               seg.table_offset, cfg.settle_depth_change, m.cfg.proposals.segmentation.table_distance,
-                              cfg.carry_over_fraction, cfg.carry_over_radius, cfg.carry_over_moved_fraction, region)
+                              cfg.carry_over_fraction, cfg.carry_over_radius, cfg.carry_over_moved_fraction, region,
+                              hidden=hidden, taken=taken)
         self._change = change
         if not change.only_removals(cfg.settle_max_pixels) or not set(change.removed) > set(latest.removed):
             # Something else moved, or nothing was taken away since the latest step (an attempt that
@@ -236,7 +281,8 @@ class Perceive(MissionLeaf):
             return None
         capture, obs, seg2, props = without_instances(full.capture, full.observation, seg, full.proposals, change.removed)
         tracked = m.tracker.update({inst.id: np.asarray(inst.centroid, float) for inst in seg2.instances})
-        return Perception(capture, obs, seg2, tracked, m.backend.time_s, proposals=props, full=full, removed=change.removed)
+        return Perception(capture, obs, seg2, tracked, m.backend.time_s, proposals=props, full=full, removed=change.removed,
+                          partial=hidden is not None, hidden=change.hidden)
 
     def _carry_or_capture(self, depth: np.ndarray) -> Perception:
         return self._carry_over(depth) or self._capture(depth)
@@ -250,6 +296,12 @@ class Perceive(MissionLeaf):
     def update(self) -> Status:
         m = self.mission
         cfg = m.cfg.mission
+        ended = [a for a in self._watched if a not in m.background and a in m.carries_failed]
+        if ended:
+            # A carry that may have shown in the view failed: its arm is where it stopped; the cycle
+            # begins again (Retract).
+            self._watched = []
+            return self.fail("perceive", f"the {ended[0]} arm's carry ended in the camera's view")
         if self._arm_stopping():
             # The runner steps the world while that arm moves; the scene is perceived anew after it.
             if self._reuse:
@@ -262,13 +314,19 @@ class Perceive(MissionLeaf):
         if self._future is None:  # waiting for the scene to settle
             if m.backend.time_s < self._resume_at - 1e-9:
                 return Status.RUNNING
+            # Carries that have left the view (or ended) meanwhile are no longer left out of the frames.
+            self._shown = [a for a in self._shown if a in m.carries_in_view()]
             self._future = m.submit(self._frame, "sensing")
             return Status.RUNNING
         if not self._future.done():
             return Status.RUNNING
         if self._capturing:
-            return self.finish(self._future.result())
-        depth = self._future.result()
+            perception = self._future.result()
+            if perception is None:  # taken with a carrying arm in the view, and more changed than removals
+                self._wait_for_view()
+                return Status.RUNNING
+            return self.finish(perception)
+        depth, mask = self._future.result()
         self._frames += 1
         still = False
         if self._last_depth is not None:
@@ -276,12 +334,22 @@ class Perceive(MissionLeaf):
             if m.background:
                 # An arm carrying to its bin moves in the image, outside the view of the table volume.
                 changed &= self._volume_pixels(depth)
+            if mask is not None:
+                changed &= ~(mask | self._last_mask)
             still = np.count_nonzero(changed) <= cfg.settle_max_pixels
+        if self._shown and (still or self._frames >= cfg.settle_max_frames):
+            if not still:
+                self._wait_for_view()
+                return Status.RUNNING
+            self._capturing = True
+            hidden = mask | self._last_mask
+            self._future = m.submit(lambda: self._carry_over(depth, hidden), "sensing")
+            return Status.RUNNING
         if still or self._frames >= cfg.settle_max_frames:
             self._capturing = True
             self._future = m.submit((lambda: self._carry_or_capture(depth)) if still else (lambda: self._capture(None)), "sensing")
             return Status.RUNNING
-        self._last_depth = depth
+        self._last_depth, self._last_mask = depth, mask
         self._future = None
         self._resume_at = m.wait_sim(cfg.settle_interval_s)
         return Status.RUNNING
@@ -300,6 +368,9 @@ class Perceive(MissionLeaf):
     def finish(self, perception: Perception) -> Status:
         m = self.mission
         m.off_plan.clear()  # what is planned from now on starts where the arms are (or their carries end)
+        m.carries_failed.clear()
+        if not perception.partial:
+            m.need_full_view = False
         m.perception = perception
         m.proposals = perception.proposals  # a step that took up or carried over a capture has them
         m.action = m.push_action = None
@@ -318,7 +389,8 @@ class Perceive(MissionLeaf):
         if perception.reused:
             return {"reused": True}
         if perception.full is not None:
-            return {"carried_over": True, "removed_instances": list(perception.removed)}
+            extra = {"partial": True, "hidden_instances": list(perception.hidden)} if perception.partial else {}
+            return {"carried_over": True, "removed_instances": list(perception.removed), **extra}
         c = self._change
         if c is None:
             return {}
@@ -334,12 +406,18 @@ class MissionOver(MissionLeaf):
         m = self.mission
         tracked = m.perception.tracked if m.perception is not None else {}
         active = [o for o in tracked.values() if not o.given_up]
-        if not active and tracked and m.attempts + m.attempts_open() < m.budget:
+        partial = m.perception is not None and m.perception.partial
+        if not active and tracked and not partial and m.attempts + m.attempts_open() < m.budget:
             revived = m.tracker.revive(m.cfg.mission.max_revivals)
             if revived:
                 m.log.emit("give_up", revived=len(revived), reason="taken up again: the scene changed since they were given up")
                 active = revived
         attempts = m.attempts + m.attempts_open()  # a carry in the background has begun its attempt
+        if attempts < m.budget and m.perception is not None and m.perception.partial and not active:
+            # Seen with a carrying arm in the view: whether the table is clear waits for the whole view.
+            m.need_full_view = True
+            self.feedback_message = "nothing to pick in what the carrying arm leaves in view"
+            return Status.FAILURE
         if attempts >= m.budget:
             m.finish(f"attempt budget spent ({attempts}/{m.budget})")
         elif not tracked:

@@ -384,8 +384,7 @@ class Place(ScriptLeaf):
                              ToolCommand(a.arm, release, label="release", timeout_s=2.0),
                              Planned(a.arm, watch.clear_of_pile, label="up from the pile", now=True),
                              LetGo(a.arm, m.cfg.mission.release_wait_s, label="drop")],
-                          data={"handoff": handoff_point(m, a.arm, moves, a.attached) if m.cfg.mission.place_overlap else None,
-                                "watch": watch})
+                          data={**self._handoffs(moves), "watch": watch})
 
         T_now = m.robot.fk(q, m.robot.tcp_frame(a.arm))
         exclude = self._stale_points(cloud, T_now)
@@ -414,6 +413,21 @@ class Place(ScriptLeaf):
             if last.success:
                 return script([last.trajectory])
         return Script(failure=("plan", f"place: {last.reason}"))
+
+    def _handoffs(self, moves) -> dict:
+        """Where the carry ``moves`` goes on in the background (``handoff``, see :func:`handoff_point`;
+        None: it does not) and from where on it keeps out of the camera's view (``out_of_view``).
+        With ``mission.pick_overlap`` at its start (the next cycle goes on with what the carrying arm
+        does not hide from the camera), when its end is out of the view; else with
+        ``mission.place_overlap`` once it has left the view for good."""
+        m, a = self.mission, self.mission.action
+        cfg = m.cfg.mission
+        if not (cfg.pick_overlap or cfg.place_overlap):
+            return {"handoff": None, "out_of_view": None}
+        out = handoff_point(m, a.arm, moves, a.attached)
+        if cfg.pick_overlap and out is not None:
+            return {"handoff": (0, 0.0), "out_of_view": out, "moves": list(moves)}
+        return {"handoff": out if cfg.place_overlap else None, "out_of_view": out}
 
     def _finger_release(self, arm: str):
         """The gripper's release command: the fingers open ``mission.release_opening`` [m] wider than the
@@ -487,7 +501,13 @@ class Place(ScriptLeaf):
 
         self._runner.script.data["watch"].background = True
         self.feedback_message = "the rest of the carry goes on in the background"
-        return self.to_background(a.arm, on_done, attached=a.attached, attempt_open=lambda: not a.logged)
+        in_view_until = t_handoff
+        data = self._runner.script.data
+        if data.get("moves"):  # handed over at its start: in the view until its way leaves it for good
+            k, t = data["out_of_view"]
+            in_view_until = t_handoff + sum(traj.duration for traj in data["moves"][:k]) + t
+        return self.to_background(a.arm, on_done, attached=a.attached, attempt_open=lambda: not a.logged,
+                                  in_view_until_s=in_view_until, instance=a.instance)
 
     def _background_done(self, a, ok: bool, reason: str, background_s: float) -> None:
         """A carry handed to the background has ended, ``background_s`` [s] after: log the place, or fail

@@ -245,7 +245,7 @@ class SelectPrehensile(JobLeaf):
             # is not for suction: grasp it, push it to the gripper, or give it up.
             max_unsealed = m.cfg.mission.max_unsealed_suctions if kind == "suction" else np.inf
             ok_obj = np.array([int(i) in tracked and not tracked[int(i)].given_up and tracked[int(i)].unsealed < max_unsealed
-                               for i in p.instance], dtype=bool)
+                               and int(i) not in perc.hidden for i in p.instance], dtype=bool)
             reach = m.reach.reachable(arm, p.T_world_tcp) if len(p) else np.zeros(0, bool)
             # Each tool's scores on its own scale: relative to its best proposal this step.
             best = float(np.max(p.score)) if len(p) else 1.0
@@ -260,6 +260,9 @@ class SelectPrehensile(JobLeaf):
                 rank *= 1.0 + m.cfg.mission.height_preference * tops.get(inst, 0.0) / 0.1
                 # An object that slipped or did not seal with this tool before: prefer the other tool.
                 rank *= 0.5 ** obj.failed_kinds.get(kind, 0)
+                # Both arms at work: the arm whose carry goes on can start only once it is over.
+                if arm in m.background and m.cfg.mission.pick_overlap:
+                    rank *= m.cfg.mission.busy_arm_rank
                 candidates.append((rank, bool(reach[i]), kind, arm, int(i)))
         if not candidates:
             return None, [], self._wanted_without_candidates()
@@ -354,13 +357,35 @@ def props_instance(props, candidate) -> int:
     return int(p.instance[i])
 
 
+def partial_view(leaf) -> bool:
+    """Whether the latest perception was carried over with a carrying arm in the camera's view (see
+    ``behaviors.perceive.Perceive``): then no push and no give-up is decided on it, the next perception
+    waits for the whole view (``Mission.need_full_view``)."""
+    m = leaf.mission
+    if m.perception is None or not m.perception.partial:
+        return False
+    m.need_full_view = True
+    return True
+
+
 class SelectPush(JobLeaf):
     """Plan a push for the wanted object (or, failing that, any object that needs one). A stroke the
     arm can follow only part of the way (its IK loses the line near the reach limit, or the line runs
     into something) is cut short of there when the object still moves ``mission.push_min_motion``:
-    a shorter push, and a second one may follow."""
+    a shorter push, and a second one may follow. Not on a partial view (:func:`partial_view`)."""
 
     job_stage = "selection"
+
+    def initialise(self) -> None:
+        self._partial = partial_view(self)
+        if not self._partial:
+            super().initialise()
+
+    def update(self) -> Status:
+        if self._partial:
+            self.feedback_message = "a carrying arm hides part of the view: no push decided"
+            return Status.FAILURE
+        return super().update()
 
     def compute(self):
         m = self.mission
@@ -526,6 +551,9 @@ class GiveUp(MissionLeaf):
 
     def update(self) -> Status:
         m = self.mission
+        if partial_view(self):
+            self.feedback_message = "a carrying arm hides part of the view: nothing given up"
+            return Status.FAILURE
         tracked = m.perception.tracked if m.perception is not None else {}
         iid = m.wanted if m.wanted in tracked else next((i for i, o in tracked.items() if not o.given_up), None)
         if iid is None:

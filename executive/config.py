@@ -1348,6 +1348,8 @@ class MissionConfig:
     release_opening: float  # [m] the gripper's release opens this much wider than the held object
     release_wait_s: float  # [s] after a release over the bin the arm stays still this long (the object falls clear); the mission goes on
     place_overlap: bool  # a carry to the bin that has left the camera's view for good goes on while the next cycle perceives and acts
+    pick_overlap: bool  # a carry goes on from its start while the next cycle goes on with the latest capture where the carrying arm hides nothing that changed, and the other arm picks
+    busy_arm_rank: float  # with pick_overlap, the ranking's factor for candidates of an arm whose carry goes on in the background
     retract_overlap: bool  # an arm going home that has left the camera's view for good goes on while the cycle perceives and acts
     engage_timeout_s: float  # [s] longest wait for the tool to close / seal
     pictures: bool  # save a picture per perception step
@@ -1397,6 +1399,7 @@ class MissionConfig:
         _check(0.001 <= self.carry_over_radius <= 0.05, "carry_over_radius", f"must be in [0.001, 0.05] m, got {self.carry_over_radius}")
         _check(0.002 <= self.release_opening <= 0.05, "release_opening", f"must be in [0.002, 0.05] m, got {self.release_opening}")
         _check(0.0 <= self.release_wait_s <= 5.0, "release_wait_s", f"must be in [0, 5] s, got {self.release_wait_s}")
+        _check(0.0 < self.busy_arm_rank <= 1.0, "busy_arm_rank", f"must be in (0, 1], got {self.busy_arm_rank}")
         _check(0.1 <= self.engage_timeout_s <= 10.0, "engage_timeout_s", f"must be in [0.1, 10] s, got {self.engage_timeout_s}")
         _check(all(len(p) == 2 and p[0] >= 1 and p[1] >= 1 for p in self.attempt_budgets), "attempt_budgets",
                "needs [objects, budget] pairs of positive integers")

@@ -323,6 +323,14 @@ mission:
   # moves the other arm meanwhile (a motion that would meet the carrying arm waits for it to finish).
   # Off by default: forty seeds gained 3 % of time per pick, the bench lost SR (README, twelfth session).
   place_overlap: false
+  # Both arms at work: a carry to the bin goes on in the background from its start (when its end is out
+  # of the camera's view), and the next cycle goes on at once. It takes up the latest capture less what
+  # was taken away when two depth frames, the carrying arm's pixels (its links and its held object's
+  # box) left out, show nothing else changed; the instances the arm hides are not picked from it, and
+  # no push or give-up is decided on it. The other arm may pick meanwhile (a motion that would meet the
+  # carry waits for it). Otherwise the cycle waits until the carry has left the view and captures.
+  pick_overlap: false
+  busy_arm_rank: 0.3               # with pick_overlap, candidates of the arm whose carry goes on rank this much lower (its pick starts only after the carry)
   # Likewise an arm going home before a perception (after a push, a failed attempt, or a release whose
   # arm shows in the view): once the rest of its way keeps out of the view, the cycle perceives,
   # selects and moves the other arm meanwhile.

@@ -55,11 +55,43 @@ RUN_SLICE_S = 0.25
 SHOWN_KEYS = ("/mission/cycle", "/mission/objects_left", "/mission/attempts", "/mission/successes", "/mission/pushes",
               "/mission/action", "/mission/target", "/mission/last_failure", "/mission/background", "/mission/done",
               "/mission/end_reason")
+#: [px] the pixels a carrying arm covers grow by this much before the scene is compared around them
+CARRY_MASK_MARGIN_PX = 6
 #: [s] time step of the test of a motion against a carry going on in the background
 OVERLAP_CHECK_STEP_S = 0.04
 #: a configuration the arm will reach is tested for the camera's view on a render this many times
 #: coarser on each side than the sensor's
 VIEW_TEST_COARSENING = 4
+
+
+class ComputeOverlap:
+    """How much of the compute the simulator waited for a real robot would not have waited for.
+
+    The simulator stands still while a compute job runs. A real robot goes on meanwhile with the
+    motions, tool commands and waits it was given before the job. Jobs one after the other with no
+    sim time between them are one block; the sim time that passes after the block before the robot
+    is given anything new (:meth:`decided`: a decision that may rest on the block) is such going-on,
+    and that much of the block, at most all of it, is hidden behind it (``hidden_s`` [s])."""
+
+    def __init__(self) -> None:
+        self.hidden_s = 0.0
+        self._block_s = 0.0  # [s] of jobs since the last decision, at one sim time
+        self._block_end_s: float | None = None  # [s] the sim time they ended at (None: no such jobs)
+
+    def job(self, duration_s: float, now_s: float) -> None:
+        """A job of ``duration_s`` [s] of wall time ended at sim time ``now_s`` [s]."""
+        if self._block_end_s is not None and now_s > self._block_end_s + 1e-12:
+            self.decided(now_s)  # sim time passed since the last job with nothing new given
+        self._block_s += duration_s
+        self._block_end_s = now_s
+
+    def decided(self, now_s: float) -> None:
+        """The robot was given something new at sim time ``now_s`` [s] (or compute outside a job ran,
+        which is never hidden): the block before it ends."""
+        if self._block_end_s is None:
+            return
+        self.hidden_s += min(self._block_s, max(now_s - self._block_end_s, 0.0))
+        self._block_s, self._block_end_s = 0.0, None
 
 
 @dataclass(frozen=True)
@@ -150,6 +182,13 @@ class Mission:
         self.log = EventLog(self.out_dir / "mission.jsonl" if self.out_dir else None, lambda: self.backend.time_s)
         self.compute_s = 0.0  # [s] wall time of compute jobs (perception, proposals, selection, planning)
         self.stage_s = {k: 0.0 for k in STAGES}  # [s] of it per stage
+        # How much of compute_s a real robot would not have waited for (the arms going on meanwhile).
+        self.overlap = ComputeOverlap()
+        self._in_tree_tick = False
+        # A cycle on a capture taken up with a carrying arm in the view could not go on (no push or
+        # give-up is decided on one): the next perception waits for the whole view.
+        self.need_full_view = False
+        self._tree_waits_anew = False  # the tree asked for a wait or a still arm in this tick
         self.pictures_s = 0.0  # [s] wall time of drawing pictures for people inside jobs (not compute)
         self._job_pictures_s = 0.0  # [s] of it in the job now running
         self.done = False
@@ -165,6 +204,7 @@ class Mission:
         self.successes = 0
         self.pushes = 0
         self._executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix=_JOB_THREAD)
+        self._released = False
         # The sensor renders in the job thread (an OpenGL context is current in one thread only).
         self.sensor = self._executor.submit(DepthSensor, self.world, cfg).result()
         self._pending: Future | None = None
@@ -188,6 +228,7 @@ class Mission:
         # until the next perception); those the tree waits for this tick.
         self.background: dict = {}
         self.off_plan: set[str] = set()
+        self.carries_failed: set[str] = set()  # arms whose carry in the background failed since the last perception
         self._awaited: set[str] = set()
         self._arm_world = None  # the robot alone, for tests of one arm's motion against the other's
         self._scratch = None  # a MuJoCo state to render the robot in configurations it will reach
@@ -233,7 +274,8 @@ class Mission:
 
     def book_compute(self, duration_s: float, stage: str) -> None:
         """Book ``duration_s`` [s] of wall time spent outside a compute job (planning within a tick) to
-        ``stage``."""
+        ``stage``. What it decides may start at once: it is never hidden (:class:`ComputeOverlap`)."""
+        self.overlap.decided(self.backend.time_s)
         self.compute_s += duration_s
         self.stage_s[stage] += duration_s
 
@@ -244,6 +286,7 @@ class Mission:
     def wait_sim(self, duration_s: float) -> float:
         """Ask the runner to let ``duration_s`` [s] of simulated time pass; returns the time it ends [s]."""
         self._wait_until = max(self._wait_until, self.backend.time_s + duration_s)
+        self._tree_waits_anew |= self._in_tree_tick
         return self._wait_until
 
     # ------------------------------------------------------------------ carries in the background
@@ -251,6 +294,7 @@ class Mission:
         """Let ``background`` (a :class:`behaviors.base.Background`) go on while the tree moves on."""
         if background.arm in self.background:
             raise RuntimeError(f"the {background.arm} arm already has a carry in the background")  # a bug in a leaf
+        background.planned_end_q = background.final_q()
         self.background[background.arm] = background
         self._bb_set(background=", ".join(sorted(self.background)))
 
@@ -269,7 +313,12 @@ class Mission:
                 continue
             del self.background[arm]
             ok = status is py_trees.common.Status.SUCCESS
+            gap = float(np.max(np.abs(self.backend.q(arm) - bg.planned_end_q)))
             if not ok:
+                self.carries_failed.add(arm)
+            if not ok or gap > self.cfg.control.tracking.start_tolerance_rad:
+                # Failed, or ended elsewhere than planned (stopped on the pile over its bin and lifted
+                # from there): what was planned from the carry's end may not start where the arm is.
                 self.off_plan.add(arm)
             self._bb_set(background=", ".join(sorted(self.background)))
             bg.on_done(ok, bg.runner.reason)
@@ -312,6 +361,7 @@ class Mission:
         """Keep ``arm`` still for ``duration_s`` [s] of simulated time from now (scripts wait before
         starting its next motion; everything else goes on)."""
         self.arm_still_until[arm] = max(self.arm_still_until[arm], self.backend.time_s + duration_s)
+        self._tree_waits_anew |= self._in_tree_tick
 
     def motion_blocked(self, trajectory, status) -> None:
         """Note a motion that failed (``status``: its ``robot.backends.state.MotionStatus``). A blocked
@@ -359,19 +409,9 @@ class Mission:
         self.log.emit("plan", ok=ok, ms=round(ms, 2), reason=reason, stage=stage, arm=arm,
                       purpose=purpose, duration_s=round(float(trajectory.duration), 3) if trajectory is not None else None)
 
-    def arm_in_view(self, arm: str, q_arm: np.ndarray | None = None, attached=None) -> bool:
-        """Whether ``arm`` (links and tool) shows in the scene cloud or hides part of it from the overhead
-        camera: a quick test of its bounding spheres against the camera's view of the table volume (the
-        sensor's crop box) first; where a sphere reaches into it, the arm's pixels in an ideal render of
-        the robot (geom ids) against the pixels that see the table volume: the table top, the latest
-        capture's points in the volume, and the rendered points in it (the arm's own). An arm over its
-        drop-off bin whose elbow only passes over the table's back edge, above everything, may stay.
-
-        ``q_arm`` (7 joints [rad]): the arm in that configuration instead (the rest as now), e.g. one a
-        carry will pass through; ``attached``: with the object it holds (a
-        :class:`planning.collision_world.AttachedObject`; its box's bounding sphere and image footprint)."""
-        import pinocchio as pin
-
+    def _view_tables(self):
+        """(per arm: its Pinocchio collision geometry ids and their bounding radii [m], a geometry data,
+        per arm: its MuJoCo geom ids), made on first use."""
         if self._view is None:
             gm = self.robot.geom_model
             radii, ids = {"left": [], "right": []}, {"left": [], "right": []}
@@ -391,7 +431,22 @@ class Mission:
                 ids[side].append(k)
             self._view = ({a: (np.array(ids[a]), np.array(radii[a])) for a in ids}, self.robot.geom_model.createData(),
                           {a: self._mujoco_arm_geoms(a) for a in ("left", "right")})
-        parts, gdata, mj_geoms = self._view
+        return self._view
+
+    def arm_in_view(self, arm: str, q_arm: np.ndarray | None = None, attached=None) -> bool:
+        """Whether ``arm`` (links and tool) shows in the scene cloud or hides part of it from the overhead
+        camera: a quick test of its bounding spheres against the camera's view of the table volume (the
+        sensor's crop box) first; where a sphere reaches into it, the arm's pixels in an ideal render of
+        the robot (geom ids) against the pixels that see the table volume: the table top, the latest
+        capture's points in the volume, and the rendered points in it (the arm's own). An arm over its
+        drop-off bin whose elbow only passes over the table's back edge, above everything, may stay.
+
+        ``q_arm`` (7 joints [rad]): the arm in that configuration instead (the rest as now), e.g. one a
+        carry will pass through; ``attached``: with the object it holds (a
+        :class:`planning.collision_world.AttachedObject`; its box's bounding sphere and image footprint)."""
+        import pinocchio as pin
+
+        parts, gdata, mj_geoms = self._view_tables()
         ids, radii = parts[arm]
         q = self.q_full() if q_arm is None else self.robot.compose({arm: np.asarray(q_arm, float)}, base=self.q_full())
         model, data = self.robot.model, self.robot.model.createData()
@@ -433,6 +488,37 @@ class Mission:
         if self.perception is not None:
             seen |= table_volume_mask(self.perception.capture.xyz_world[rows, cols], table, sensor.crop_z, g)
         return bool(np.any(seen))
+
+    def carries_in_view(self) -> list[str]:
+        """The arms whose carry in the background may still show in the camera's view now (handed over
+        at its start, with ``mission.pick_overlap``)."""
+        now = self.backend.time_s
+        return sorted(a for a, bg in self.background.items() if bg.in_view_until_s > now + 1e-9)
+
+    def carry_pixels(self, arms: list[str]) -> np.ndarray:
+        """(H, W) bool: the sensor's pixels the carrying ``arms`` cover now: their links (a render
+        :data:`VIEW_TEST_COARSENING` times coarser, each coarse pixel its full ones) and the box of what
+        each holds where its tool is, grown by :data:`CARRY_MASK_MARGIN_PX` (what lies there is not
+        seen). Runs on the job thread (the sensor's GL context)."""
+        from scipy.ndimage import binary_dilation
+
+        f = VIEW_TEST_COARSENING
+        _, geoms, _ = self.sensor.coarse_geoms(self.world.data, f)
+        coarse = np.isin(geoms, np.concatenate([self._view_tables()[2][a] for a in arms]))
+        h, w = self.sensor.height, self.sensor.width
+        mask = np.zeros((h, w), dtype=bool)
+        full = np.repeat(np.repeat(coarse, f, axis=0), f, axis=1)
+        mask[: full.shape[0], : full.shape[1]] = full
+        q = self.q_full()
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        for arm in arms:
+            attached = self.background[arm].attached
+            if attached is None:
+                continue
+            T_obj = self.robot.fk(q, self.robot.tcp_frame(arm)) @ np.asarray(attached.T_tcp_object, float)
+            corners = (signs * np.asarray(attached.half_extents, float)) @ T_obj[:3, :3].T + T_obj[:3, 3]
+            self._cover_box(mask, corners, 1)
+        return binary_dilation(mask, iterations=CARRY_MASK_MARGIN_PX)
 
     def _cover_box(self, pixels: np.ndarray, box_corners: np.ndarray, factor: int) -> None:
         """Mark in ``pixels`` (an image ``factor`` times coarser than the sensor's) the rectangle that
@@ -566,7 +652,17 @@ class Mission:
         """One tick of the tree, then the world catches up (see the module docstring). Carries going on
         in the background advance after it."""
         self._awaited.clear()
-        self.behaviour_tree.tick()
+        commands = self.backend.commands
+        self._in_tree_tick = True
+        try:
+            self.behaviour_tree.tick()
+        finally:
+            self._in_tree_tick = False
+        if self.backend.commands != commands or self._tree_waits_anew:
+            # Commands of the tick whose job is waited for below came before that job: they end only
+            # the jobs before it.
+            self.overlap.decided(self.backend.time_s)
+        self._tree_waits_anew = False
         if self._pending is not None:
             self._pending.result()  # a bug in a job raises here
             dt = time.perf_counter() - self._pending_t0 - self._job_pictures_s
@@ -574,6 +670,7 @@ class Mission:
             self._job_pictures_s = 0.0
             self.compute_s += dt
             self.stage_s[self._pending_stage] += dt
+            self.overlap.job(dt, self.backend.time_s)
             self._pending = None
         elif lockstep:
             if not self.backend.idle or self.backend.time_s < self._wait_until - 1e-9:
@@ -647,9 +744,11 @@ class Mission:
         """Let the carries in the background end, log ``end``, write ``summary.json``, release the
         renderer and the video."""
         self.drain_background()
+        self.overlap.decided(self.backend.time_s)
         removed = self.removed_objects()
         self.log.emit("end", reason=self.end_reason, removed=len(removed), removed_objects=sorted(removed),
-                      compute_s=round(self.compute_s, 3), stage_s={k: round(v, 3) for k, v in self.stage_s.items()})
+                      compute_s=round(self.compute_s, 3), stage_s={k: round(v, 3) for k, v in self.stage_s.items()},
+                      compute_hidden_s=round(self.overlap.hidden_s, 3))
         self.log.close()
         summary = summarize(self.log.events)
         summary["compute_time_s"] = round(self.compute_s, 2)
@@ -657,16 +756,28 @@ class Mission:
         summary["pictures_time_s"] = round(self.pictures_s, 2)
         total = summary["sim_time_s"] + self.compute_s
         summary["mpph_with_compute"] = round(summary["successes"] / (total / 3600.0), 1) if total > 0 else 0.0
+        summary["compute_hidden_s"] = round(self.overlap.hidden_s, 2)
+        waited = summary["sim_time_s"] + self.compute_s - self.overlap.hidden_s
+        summary["mpph_pipelined"] = round(summary["successes"] / (waited / 3600.0), 1) if waited > 0 else 0.0
         summary["backend"] = self.backend.name
         summary["scorer"] = self.scorer_name
         if self.out_dir is not None:
             write_summary(summary, self.out_dir / "summary.json")
+        self.release()
+        return summary
+
+    def release(self) -> None:
+        """Close the video and the sensor's renderers (on the job thread, whose GL contexts they are)
+        and stop that thread; also after a mission that raised: a renderer the garbage collector
+        closed later, on another thread, would disturb the contexts of the next mission in the
+        process (a sweep's worker runs many)."""
         if self._recorder is not None:
             self._recorder.close()
             self._recorder = None
-        self._executor.submit(self.sensor.close).result()
-        self._executor.shutdown(wait=True)
-        return summary
+        if not self._released:
+            self._released = True
+            self._executor.submit(self.sensor.close).result()
+            self._executor.shutdown(wait=True)
 
 
 def make_scorer(name: str, cfg: PgsConfig, model_dir: str | Path | None = None):

@@ -37,13 +37,15 @@ class SceneChange:
     ``removed``: ids of the instances that are gone (their pixels show the table now); ``moved``: ids of
     instances of which some pixels changed but not all of them (pushed, nudged, partly covered);
     ``unexplained``: changed pixels that no removal explains (something appeared or moved there);
-    ``changed``: all changed pixels.
+    ``changed``: all changed pixels; ``hidden``: ids of instances of which some points cannot be seen
+    now (an arm carrying an object over the table covers them): whether they moved is not known.
     """
 
     removed: tuple[int, ...]
     moved: tuple[int, ...]
     unexplained: int
     changed: int
+    hidden: tuple[int, ...] = ()
 
     def only_removals(self, max_pixels: int) -> bool:
         """True when instances were removed and nothing else changed (at most ``max_pixels`` pixels)."""
@@ -65,6 +67,8 @@ def scene_change(
     radius: float,
     moved_fraction: float = 0.03,
     region: np.ndarray | None = None,
+    hidden: np.ndarray | None = None,
+    taken: tuple[int, ...] = (),
 ) -> SceneChange:
     """Compare the ideal depth frame of a capture's scene with one taken now.
 
@@ -84,6 +88,11 @@ def scene_change(
             flicker as it shifts by less than a pixel.
         region: (H, W) bool, the pixels compared (the table volume the cloud is cropped to, in either
             frame: an arm beside the table is no change of the scene); None: all.
+        hidden: (H, W) bool, pixels that do not show the scene now (an arm and what it carries over
+            the table): never compared. An instance with a point there is ``hidden`` unless it is
+            removed by what is seen of it (at least half its points seen); None: none.
+        taken: ids of instances known to be gone (lifted off the table, held by a tool): removed
+            whatever their pixels show (the arm carrying one may cover them).
     """
     n = np.asarray(table_normal, dtype=float)
     # Removal and motion are read pixel by pixel at the instances' points (a pen is a few pixels wide:
@@ -92,19 +101,31 @@ def scene_change(
     changed = changed_pixels(depth_ref, depth_now, depth_change)
     if region is not None:
         changed &= np.asarray(region, dtype=bool)
+    if hidden is not None:
+        changed &= ~np.asarray(hidden, dtype=bool)
     with np.errstate(invalid="ignore"):
         table_now = (np.asarray(xyz_now) @ n - table_offset) < table_distance  # NaN: False
     labels = np.asarray(labels)
     rows, cols = np.asarray(cloud_pixel, dtype=int).T
     gone = plain[rows, cols] & table_now[rows, cols]
     touched = plain[rows, cols]
-    removed, moved = [], []
+    seen = ~np.asarray(hidden, dtype=bool)[rows, cols] if hidden is not None else np.ones(len(rows), dtype=bool)
+    removed, moved, unseen = [], [], []
+    taken = {int(i) for i in taken}
     for i in np.unique(labels[labels >= 0]):
         own = labels == i
-        if gone[own].mean() >= removed_fraction:
+        if int(i) in taken:
             removed.append(int(i))
-        elif touched[own].sum() > max(MOVED_MIN_POINTS, moved_fraction * own.sum()):
+            continue
+        vis = own & seen
+        n_vis = int(vis.sum())
+        if n_vis >= 0.5 * own.sum() and gone[vis].mean() >= removed_fraction:
+            removed.append(int(i))
+            continue
+        if touched[vis].sum() > max(MOVED_MIN_POINTS, moved_fraction * own.sum()):
             moved.append(int(i))
+        elif n_vis < own.sum():
+            unseen.append(int(i))
     r, c = np.nonzero(changed)
     explained = np.zeros(len(r), dtype=bool)
     if removed and len(r):
@@ -117,7 +138,7 @@ def scene_change(
             d, _ = tree.query(before[finite], distance_upper_bound=radius)
             near[finite] = np.isfinite(d)
         explained = near & table_now[r, c]
-    return SceneChange(tuple(removed), tuple(moved), int(np.count_nonzero(~explained)), int(len(r)))
+    return SceneChange(tuple(removed), tuple(moved), int(np.count_nonzero(~explained)), int(len(r)), tuple(unseen))
 
 
 def changed_pixels(depth_ref: np.ndarray, depth_now: np.ndarray, depth_change: float) -> np.ndarray:

@@ -37,6 +37,35 @@ def test_kinematic_mission_clears_three_objects_with_the_right_tools(kinematic_r
     assert picks["flat_box"] == "suction"  # wider than the gripper opens
     assert picks["dowel"] == "grasp"  # narrower than the cup
     assert summary["end_reason"] == "table clear"
+    # Compute hidden behind motions the robot was given before it is part of the compute, and the
+    # pipelined figure is never below the serial one.
+    assert 0.0 <= summary["compute_hidden_s"] <= summary["compute_time_s"]
+    assert summary["mpph_pipelined"] >= summary["mpph_with_compute"] > 0.0
+
+
+def test_compute_overlap_hides_jobs_only_behind_what_the_robot_was_given_before_them():
+    """``ComputeOverlap``: the sim time after a block of jobs until the next decision (a command, a
+    wait) is what a real robot went on with meanwhile; that much of the block, at most all of it, is
+    hidden."""
+    from executive.mission import ComputeOverlap
+
+    o = ComputeOverlap()
+    o.job(0.4, 1.0)
+    o.decided(1.0)  # the jobs' result used at once: nothing hidden
+    assert o.hidden_s == 0.0
+    o.job(0.3, 2.0)
+    o.job(0.2, 2.0)  # no sim time between them: one block of 0.5 s
+    o.decided(2.3)  # 0.3 s of a motion given before the jobs went on first
+    assert o.hidden_s == pytest.approx(0.3)
+    o.job(0.2, 3.0)
+    o.decided(4.0)  # a longer motion: the whole block hidden
+    assert o.hidden_s == pytest.approx(0.5)
+    o.job(0.1, 5.0)
+    o.job(0.1, 5.5)  # 0.5 s passed between: the first block hides 0.1 s ...
+    o.decided(5.5)  # ... the second nothing
+    assert o.hidden_s == pytest.approx(0.6)
+    o.decided(9.0)  # no jobs since: nothing changes
+    assert o.hidden_s == pytest.approx(0.6)
 
 
 def test_each_lift_goes_on_up_to_the_carry_height(kinematic_run):
@@ -115,6 +144,37 @@ def test_summary_is_recomputed_from_the_event_log(kinematic_run):
     assert {"perceive", "select", "plan", "attempt"} <= set(kinds)
     assert all(b["t_sim"] >= a["t_sim"] for a, b in zip(events, events[1:]))
     assert list((kinematic_run / "perception").glob("proposals_*.png"))
+
+
+@pytest.fixture(scope="module")
+def pick_overlap_run(tmp_path_factory):
+    """The three-object kinematic mission with ``mission.pick_overlap`` on."""
+    out = tmp_path_factory.mktemp("pick_overlap")
+    cfg = out / "pick_overlap.yaml"
+    cfg.write_text("mission:\n  pick_overlap: true\n")
+    assert main(["clear", "--scene", str(SCENE), "--backend", "kinematic", "--config", str(cfg), "--out", str(out)]) == 0
+    return out
+
+
+def test_with_pick_overlap_the_other_arm_picks_while_a_carry_goes_on(pick_overlap_run, kinematic_run):
+    """``mission.pick_overlap``: each carry goes on in the background from its start; the next cycle
+    takes up the capture with the carrying arm's pixels left out (a ``partial`` perception) and the
+    other arm's pick is selected before that carry has ended. The table is cleared as without it, in
+    less sim time; the summary agrees with the event log."""
+    events = read_events(pick_overlap_run / "mission.jsonl")
+    summary = json.loads((pick_overlap_run / "summary.json").read_text())
+    assert summary["removed"] == 3 and summary["end_reason"] == "table clear"
+    partial = [e for e in events if e["event"] == "perceive" and e.get("partial")]
+    assert partial and all(e.get("carried_over") for e in partial)
+    places = [e for e in events if e["event"] == "place" and e.get("background_s", 0.0) > 0.0]
+    overlapped = [e for e in events if e["event"] == "select" and e.get("arm") is not None
+                  and any(p["arm"] != e["arm"] and p["t_sim"] - p["background_s"] < e["t_sim"] < p["t_sim"] for p in places)]
+    assert overlapped
+    base = json.loads((kinematic_run / "summary.json").read_text())
+    assert summary["sim_time_s"] < base["sim_time_s"]
+    again = summarize(events)
+    for key in INTERFACE_FIELDS:
+        assert again[key] == summary[key], key
 
 
 @pytest.fixture(scope="module")
@@ -1252,7 +1312,7 @@ def test_perceive_waits_for_an_arm_a_failed_background_carry_handed_back_still_m
     there = m.planner.plan(PlanRequest(arm, q, target=make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.35, -0.3, 0.25]), seed=0))
     assert there.success, there.reason
     # A capture just taken (it would be taken up again); none to carry over.
-    m.perception = SimpleNamespace(captured_at_s=be.time_s, full=None, reference_depth=None, proposals=None)
+    m.perception = SimpleNamespace(captured_at_s=be.time_s, full=None, reference_depth=None, proposals=None, partial=False, hidden=())
     be.start(there.trajectory)
     m.off_plan.add(arm)
 

@@ -42,11 +42,11 @@ def cloud_of(boxes, step=3):
 BOXES = [(10, 20, 10, 40, 0.03), (35, 50, 50, 70, 0.05)]  # a pen-like box and a block
 
 
-def change(before, after, region=None):
+def change(before, after, region=None, **kw):
     d0, x0 = frame(before)
     d1, x1 = frame(after)
     pix, lab = cloud_of(BOXES)
-    return scene_change(d0, d1, x0, x1, pix, lab, N_UP, 0.0, region=region, **ARGS)
+    return scene_change(d0, d1, x0, x1, pix, lab, N_UP, 0.0, region=region, **ARGS, **kw)
 
 
 def test_an_unchanged_scene_removes_nothing():
@@ -136,3 +136,40 @@ def test_carry_over_settings_are_validated(fraction):
 
     with pytest.raises(ConfigError, match="carry_over_fraction"):
         load_config(overrides={"mission": {"carry_over_fraction": fraction}})
+
+
+def _hidden(r0, r1, c0, c1):
+    mask = np.zeros((H, W), bool)
+    mask[r0:r1, c0:c1] = True
+    return mask
+
+
+def test_an_arm_over_a_picked_box_hides_it_the_rest_is_seen():
+    """An arm carrying box 0 away is still over where it lay (its pixels ``hidden``): the box is
+    ``taken`` (held), the block seen unchanged: only removals."""
+    arm = (5, 25, 5, 45, 0.25)
+    hidden = _hidden(3, 27, 3, 47)
+    plain = change(BOXES, BOXES[1:] + [arm])
+    assert not plain.only_removals(30)  # the arm itself is a change
+    c = change(BOXES, BOXES[1:] + [arm], hidden=hidden, taken=(0,))
+    assert c.removed == (0,) and c.moved == () and c.hidden == () and c.only_removals(30)
+
+
+def test_an_instance_under_the_arm_is_hidden_and_a_move_beside_it_still_counts():
+    arm = (30, 55, 45, 60, 0.25)  # over the block's left part
+    hidden = _hidden(28, 57, 43, 62)
+    c = change(BOXES, BOXES[:1] + [BOXES[1], arm], hidden=hidden, taken=(0,))
+    assert c.removed == (0,) and c.hidden == (1,) and c.only_removals(30)
+    # The block pushed out from under the arm: what shows of it where the table was is a change.
+    pushed = [(35, 50, 56, 76, 0.05), arm]
+    c = change(BOXES, pushed, hidden=hidden, taken=(0,))
+    assert c.unexplained > 0 and not c.only_removals(30)
+
+
+def test_a_box_mostly_hidden_is_not_taken_for_removed():
+    """Removal is read from at least half an instance's points: a box the arm covers but for a strip
+    that shows the table now is not taken for removed (it may have been pushed from under the arm);
+    what is seen of it changed: not only removals."""
+    hidden = _hidden(0, H, 0, 36)  # box 0 spans columns 10-39: only its last columns are seen
+    c = change(BOXES, BOXES[1:], hidden=hidden)
+    assert c.removed == () and not c.only_removals(30)

@@ -38,6 +38,7 @@ def _group_report(records: list[dict]) -> dict:
     sim = sum(r["sim_time_s"] for r in records)
     wall = sum(r["wall_time_s"] for r in records)
     compute = sum(r["compute_time_s"] for r in records)
+    hidden = sum(r.get("compute_hidden_s", 0.0) for r in records)  # records before it have none
     successes = sum(r["successes"] for r in records)
     calls = {"perceive": sum(r["event_counts"].get("perceive", 0) for r in records),
              "select": sum(r["event_counts"].get("select", 0) for r in records),
@@ -56,6 +57,7 @@ def _group_report(records: list[dict]) -> dict:
         "sim_time_s": round(sim, 2),
         "mission_wall_time_s": round(wall, 2),
         "compute_time_s": round(compute, 2),
+        "compute_hidden_s": round(hidden, 2),
         "setup_wall_s": round(sum(r.get("setup_wall_s", 0.0) for r in records), 2),
         "successes": successes,
         "calls": calls,
@@ -69,6 +71,7 @@ def _group_report(records: list[dict]) -> dict:
         "compute_share": round(compute / (sim + compute), 3) if sim + compute > 0 else None,
         "mpph_sim": round(successes / (sim / 3600.0), 1) if sim > 0 else 0.0,
         "mpph_with_compute": round(successes / ((sim + compute) / 3600.0), 1) if sim + compute > 0 else 0.0,
+        "mpph_pipelined": round(successes / ((sim + compute - hidden) / 3600.0), 1) if sim + compute - hidden > 0 else 0.0,
         "load_avg_1min": (s.as_dict() if (s := Stat.of(x for r in records for x in r.get("load_avg_1min", []))) else None),
     }
 
@@ -116,16 +119,21 @@ def render_profile(report: dict) -> str:
                    f"{_v(g['planner_call_ms']['mean'], 1)} | {_v(g['execution_sim_s_per_action'], 2)} | {_v(g['execution_sim_s_per_pick'], 2)} |")
     out += ["", "## Per successful pick, real-time factor, MPPH", "",
             "| Method | sensing [s / pick] | proposals [s / pick] | selection [s / pick] | planning [s / pick] | compute [s / pick] | "
-            "execution [sim s / pick] | real-time factor | compute share | MPPH (sim) | MPPH (sim + compute) | picks | runs |",
-            "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
+            "hidden [s / pick] | execution [sim s / pick] | real-time factor | compute share | MPPH (sim) | MPPH (sim + compute) | "
+            "MPPH (pipelined) | picks | runs |",
+            "|---|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|--:|"]
     for key, g in groups:
         st = g["stages"]
         rtf = g["real_time_factor"]
         out.append(f"| {name(key, g)} | {_v(st['sensing']['s_per_pick'], 2)} | {_v(st['proposals']['s_per_pick'], 2)} | "
                    f"{_v(st['selection']['s_per_pick'], 2)} | {_v(st['planning']['s_per_pick'], 2)} | {_v(g['compute_s_per_pick'], 2)} | "
+                   f"{_v(g['compute_hidden_s'] / g['successes'] if g['successes'] else None, 2)} | "
                    f"{_v(g['execution_sim_s_per_pick'], 2)} | {_v(rtf, 2, 'x')} | "
                    f"{_v(None if g['compute_share'] is None else 100 * g['compute_share'], 0, ' %')} | {g['mpph_sim']:.0f} | "
-                   f"{g['mpph_with_compute']:.0f} | {g['successes']} | {g['runs']} |")
+                   f"{g['mpph_with_compute']:.0f} | {g['mpph_pipelined']:.0f} | {g['successes']} | {g['runs']} |")
+    out += ["", "Hidden: compute that ran while the arms went on with the motions, tool commands and waits they had been "
+            "given before it (the simulator stands still while a job runs; a real robot would not wait for it). "
+            "MPPH (pipelined) counts the rest of the compute, MPPH (sim + compute) all of it."]
     rtf_runs = report["all"]["real_time_factor_runs"]
     if rtf_runs:
         stat = Stat(**rtf_runs)

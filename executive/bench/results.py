@@ -27,8 +27,8 @@ RUNS_DIR = "runs"
 
 #: Record fields measured on the machine (wall clock, load): they differ between runs of the same
 #: seed; every other field is a function of the seed and the settings.
-MACHINE_FIELDS = ("wall_time_s", "compute_time_s", "compute_by_stage_s", "mpph_with_compute", "plan_call_ms", "setup_wall_s",
-                  "run_wall_s", "real_time_factor", "load_avg_1min", "host")
+MACHINE_FIELDS = ("wall_time_s", "compute_time_s", "compute_by_stage_s", "mpph_with_compute", "compute_hidden_s", "mpph_pipelined",
+                  "plan_call_ms", "setup_wall_s", "run_wall_s", "real_time_factor", "load_avg_1min", "host")
 #: Fields every record must have (the table and the profile read them).
 REQUIRED_FIELDS = ("key", "method", "scorer", "objects", "repeat", "seed", "scene_seed", "backend", "budget", "actions",
                    "attempts", "successes", "removed", "pushes", "success_rate", "completion_rate", "sim_time_s",

@@ -2,7 +2,9 @@
 
 Rows are methods (and scorers, when a sweep has several); columns say which actions the method may
 use (Grasp / Suction / Push), then SR and CR in percent, MPPH (successful picks per hour of simulated
-time, without and with the compute time) and the mean simulated time per successful pick. One table
+time, without and with the compute time, and with only the compute a real robot would wait for:
+``mpph_pipelined``, see ``executive.mission.ComputeOverlap``) and the mean simulated time per successful
+pick. One table
 per object count and one over all runs; each figure is the mean over runs (one scene each) ± the
 sample standard deviation. The paper's real-robot figures and the targets of the benchmark issue follow.
 """
@@ -46,6 +48,7 @@ class Row:
     cr: Stat
     mpph_sim: Stat
     mpph_with_compute: Stat
+    mpph_pipelined: Stat | None
     sim_s_per_pick: Stat | None
     pushes: Stat
 
@@ -66,6 +69,7 @@ def make_row(records: list[dict], objects: int | None) -> Row:
         sr=Stat.of(r["success_rate"] for r in records), cr=Stat.of(r["completion_rate"] for r in records),
         mpph_sim=Stat.of(r["mpph_sim"] for r in records),
         mpph_with_compute=Stat.of(r["mpph_with_compute"] for r in records),
+        mpph_pipelined=Stat.of(r.get("mpph_pipelined") for r in records),  # records before it have none
         sim_s_per_pick=Stat.of(r["sim_time_s"] / r["successes"] if r["successes"] else None for r in records),
         pushes=Stat.of(r["pushes"] for r in records),
     )
@@ -92,8 +96,8 @@ def _yes(flag: bool) -> str:
     return "Yes" if flag else "No"
 
 
-HEADER = ("| Method | Grasp | Suction | Push | SR (%) | CR (%) | MPPH (sim) | MPPH (sim + compute) | sim s / pick | pushes | runs |\n"
-          "|---|:-:|:-:|:-:|--:|--:|--:|--:|--:|--:|--:|")
+HEADER = ("| Method | Grasp | Suction | Push | SR (%) | CR (%) | MPPH (sim) | MPPH (sim + compute) | MPPH (pipelined) | sim s / pick | pushes | runs |\n"
+          "|---|:-:|:-:|:-:|--:|--:|--:|--:|--:|--:|--:|--:|")
 
 
 def _table(rows: list[Row], with_scorer: bool) -> str:
@@ -101,7 +105,8 @@ def _table(rows: list[Row], with_scorer: bool) -> str:
     for r in rows:
         lines.append(f"| {r.label(with_scorer)} | {_yes(r.actions['grasp'])} | {_yes(r.actions['suction'])} | "
                      f"{_yes(r.actions['push'])} | {fmt(r.sr, 100)} | {fmt(r.cr, 100)} | {fmt(r.mpph_sim, digits=0)} | "
-                     f"{fmt(r.mpph_with_compute, digits=0)} | {fmt(r.sim_s_per_pick, of=r.runs)} | {fmt(r.pushes)} | {r.runs} |")
+                     f"{fmt(r.mpph_with_compute, digits=0)} | {fmt(r.mpph_pipelined, digits=0, of=r.runs)} | "
+                     f"{fmt(r.sim_s_per_pick, of=r.runs)} | {fmt(r.pushes)} | {r.runs} |")
     return "\n".join(lines)
 
 
@@ -117,7 +122,9 @@ def _targets(overall: list[Row]) -> list[str]:
                      f"{mark(pgs.cr.mean >= TARGET_CR)}), mean SR {pgs.sr.mean * 100:.1f} % "
                      f"(target >= {TARGET_SR * 100:.0f} %: {mark(pgs.sr.mean >= TARGET_SR)}), "
                      f"mean MPPH with compute {pgs.mpph_with_compute.mean:.0f} "
-                     f"(target >= {TARGET_MPPH_WITH_COMPUTE:.0f}: {mark(pgs.mpph_with_compute.mean >= TARGET_MPPH_WITH_COMPUTE)})")
+                     f"(target >= {TARGET_MPPH_WITH_COMPUTE:.0f}: {mark(pgs.mpph_with_compute.mean >= TARGET_MPPH_WITH_COMPUTE)})"
+                     + (f"; pipelined (the compute a real robot would wait for) {pgs.mpph_pipelined.mean:.0f}"
+                        if pgs.mpph_pipelined is not None else ""))
     singles = [by_method[m] for m in ("grasp-only", "suction-only") if m in by_method]
     if pgs is not None and "grasp-suction" in by_method and singles:
         gs = by_method["grasp-suction"]

@@ -56,7 +56,11 @@ def run_one(run) -> dict:
     scene_facts = {"scene_digest": scene_digest(scene),
                    "settled_digest": poses_digest(mission.backend.object_poses()),
                    "scene_families": dict(sorted(Counter(o.family or o.shape for o in scene.objects).items()))}
-    summary = mission.run()
+    try:
+        summary = mission.run()
+    except BaseException:
+        mission.release()
+        raise
     record = make_record(run, summary, mission, setup_s=setup_s, run_s=time.perf_counter() - t0,
                          load=(load_start, os.getloadavg()[0]))
     record.update(scene_facts)

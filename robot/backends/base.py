@@ -79,6 +79,9 @@ class ArmBackend(ABC):
         self._ref_data = mujoco.MjData(m)  # scratch: forward kinematics of the reference
         self._callbacks: list[StepCallback] = []
         self._object_bodies = {name: m.body(body_name(name)).id for name in world.objects}
+        #: commands given so far (motions started, stopped or held, tool commands): the runner tells
+        #: from it whether a tick gave the robot something new to do
+        self.commands = 0
 
     # ------------------------------------------------------------------ arms and tools
     @property
@@ -97,6 +100,9 @@ class ArmBackend(ABC):
             raise BackendError(f"arm {arm} carries a {spec.kind}, not a {kind}")
         return spec
 
+    def _commanded(self) -> None:
+        self.commands += 1
+
     # ------------------------------------------------------------------ time
     @property
     def time_s(self) -> float:
@@ -108,6 +114,7 @@ class ArmBackend(ABC):
         """Start following ``trajectory`` on its arm and return at once (the arm moves as time advances)."""
         arm = trajectory.arm
         self._check_arm(arm)
+        self._commanded()
         self._followers[arm].start(trajectory, self.time_s, self.q(arm))
         return self.motion(arm)
 
@@ -118,6 +125,7 @@ class ArmBackend(ABC):
     def stop(self, arm: str) -> None:
         """Brake ``arm`` to rest (jerk-limited); :meth:`motion` reports STOPPING, then STOPPED."""
         self._check_arm(arm)
+        self._commanded()
         self._followers[arm].stop(self.time_s)
 
     def hold_here(self, arm: str) -> None:
@@ -127,25 +135,43 @@ class ArmBackend(ABC):
         self._check_arm(arm)
         if self._followers[arm].busy:
             raise BackendError(f"arm {arm} is moving; it can be held where it is only at rest")
+        self._commanded()
         self._followers[arm].hold(self.q(arm))
 
     # ------------------------------------------------------------------ tools
-    @abstractmethod
     def open_gripper(self, arm: str, width_m: float | None = None) -> None:
         """Open the fingers to ``width_m`` [m] (default fully); releases what they hold."""
+        self._commanded()
+        self._open_gripper(arm, width_m)
 
-    @abstractmethod
     def close_gripper(self, arm: str, width_m: float = 0.0, force_n: float | None = None) -> None:
         """Close toward ``width_m`` [m]; if an object blocks the fingers first, hold it with ``force_n`` [N]
         (default and maximum: the gripper's force limit)."""
+        self._commanded()
+        self._close_gripper(arm, width_m, force_n)
 
-    @abstractmethod
     def suction_on(self, arm: str) -> None:
         """Open the vacuum valve; the cup holds once (and while) a seal forms."""
+        self._commanded()
+        self._suction_on(arm)
 
-    @abstractmethod
     def suction_off(self, arm: str) -> None:
         """Vent the cup; releases what it holds."""
+        self._commanded()
+        self._suction_off(arm)
+
+    # A backend implements the tool commands here (the public methods above count them first).
+    @abstractmethod
+    def _open_gripper(self, arm: str, width_m: float | None) -> None: ...
+
+    @abstractmethod
+    def _close_gripper(self, arm: str, width_m: float, force_n: float | None) -> None: ...
+
+    @abstractmethod
+    def _suction_on(self, arm: str) -> None: ...
+
+    @abstractmethod
+    def _suction_off(self, arm: str) -> None: ...
 
     @abstractmethod
     def tool(self, arm: str) -> ToolState:

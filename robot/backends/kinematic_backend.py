@@ -86,7 +86,7 @@ class KinematicBackend(ArmBackend):
         mujoco.mj_kinematics(m, self.data)
 
     # ------------------------------------------------------------------ tools
-    def open_gripper(self, arm: str, width_m: float | None = None) -> None:
+    def _open_gripper(self, arm: str, width_m: float | None = None) -> None:
         spec = self.tool_spec(arm, "gripper")
         f = self._fingers[arm]
         f.target = spec.max_opening if width_m is None else self._check_width(spec, width_m)
@@ -94,7 +94,7 @@ class KinematicBackend(ArmBackend):
         f.closing, f.gripping, f.reason = False, False, ""
         self._release(arm)
 
-    def close_gripper(self, arm: str, width_m: float = 0.0, force_n: float | None = None) -> None:
+    def _close_gripper(self, arm: str, width_m: float = 0.0, force_n: float | None = None) -> None:
         spec = self.tool_spec(arm, "gripper")
         f = self._fingers[arm]
         f.target = self._check_width(spec, width_m)
@@ -102,12 +102,12 @@ class KinematicBackend(ArmBackend):
         f.closing = f.target < f.width
         f.gripping, f.reason = False, ""
 
-    def suction_on(self, arm: str) -> None:
+    def _suction_on(self, arm: str) -> None:
         self.tool_spec(arm, "suction")
         c = self._cups[arm]
         c.on, c.pending = True, True
 
-    def suction_off(self, arm: str) -> None:
+    def _suction_off(self, arm: str) -> None:
         self.tool_spec(arm, "suction")
         c = self._cups[arm]
         c.on, c.pending = False, True

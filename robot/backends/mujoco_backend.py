@@ -68,21 +68,21 @@ class MujocoBackend(ArmBackend):
             self._hold_servos(arm)
 
     # ------------------------------------------------------------------ tools
-    def open_gripper(self, arm: str, width_m: float | None = None) -> None:
+    def _open_gripper(self, arm: str, width_m: float | None = None) -> None:
         spec = self.tool_spec(arm, "gripper")
         width = spec.max_opening if width_m is None else self._check_width(spec, width_m)
         self._fingers[arm].command(width, spec.max_force)
 
-    def close_gripper(self, arm: str, width_m: float = 0.0, force_n: float | None = None) -> None:
+    def _close_gripper(self, arm: str, width_m: float = 0.0, force_n: float | None = None) -> None:
         spec = self.tool_spec(arm, "gripper")
         self._fingers[arm].command(self._check_width(spec, width_m), self._check_force(spec, force_n))
 
-    def suction_on(self, arm: str) -> None:
+    def _suction_on(self, arm: str) -> None:
         self.tool_spec(arm, "suction")
         s = self._suction[arm]
         s.on, s.pending = True, True
 
-    def suction_off(self, arm: str) -> None:
+    def _suction_off(self, arm: str) -> None:
         self.tool_spec(arm, "suction")
         s = self._suction[arm]
         s.on, s.pending = False, True
