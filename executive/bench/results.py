@@ -110,22 +110,33 @@ def append_error(out_dir: str | Path, key: str, error: str) -> None:
         f.write(json.dumps({"key": key, "error": error, "time": time.strftime("%Y-%m-%dT%H:%M:%S")}) + "\n")
 
 
+#: The CPU's vector extensions a sweep records (``simd`` in ``bench.json``): numpy, MuJoCo and the
+#: planners pick their kernels by them, so two machines with the same model name but another set give
+#: floating-point results that differ in the last bits, and missions that part from there.
+SIMD_FLAGS = ("avx512f", "avx2", "fma", "avx", "sse4_2", "neon", "asimd")
+
+
 def machine_info() -> dict:
-    """The machine a sweep ran on: CPU model and count, memory, OS, Python, load average."""
-    cpu = platform.processor() or platform.machine()
+    """The machine a sweep ran on: CPU model, vector extensions (``simd``) and count, memory, OS,
+    Python, load average."""
+    cpu, flags = None, None  # those of the first processor listed
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+            key, _, value = (part.strip() for part in line.partition(":"))
+            if key == "model name" and cpu is None:
+                cpu = value
+            elif key in ("flags", "Features") and flags is None:
+                flags = set(value.split())
     except OSError:
         pass
+    cpu, flags = cpu or platform.processor() or platform.machine(), flags or set()
     mem_gib = None
     try:
         mem_gib = round(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30, 1)
     except (ValueError, OSError, AttributeError):
         pass
-    return {"host": platform.node(), "cpu": cpu, "cpu_count": os.cpu_count(), "memory_gib": mem_gib,
+    return {"host": platform.node(), "cpu": cpu, "simd": [f for f in SIMD_FLAGS if f in flags], "cpu_count": os.cpu_count(),
+            "memory_gib": mem_gib,
             "os": f"{platform.system()} {platform.release()}", "python": platform.python_version(),
             "load_avg": [round(x, 2) for x in os.getloadavg()]}
 
