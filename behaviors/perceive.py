@@ -21,6 +21,11 @@ ESCAPE_STEP = 0.02
 ESCAPE_MAX = 0.3
 ESCAPE_SPEED = 0.2
 ESCAPE_RISE = 0.05
+#: The planner's iteration budget for a way home through the scene seen before the last motion: the
+#: bare table is tried next. Ways home take a few tens of iterations when there is one (at most 22 in
+#: 36 on seeds 1-8); where the stale scene boxes the arm in (its points where the arm now touches an
+#: object it moved) the full budget ran 9-10 s of wall time to no avail.
+RETRACT_SEEN_ITERATIONS = 2000
 
 
 @dataclass
@@ -65,7 +70,9 @@ class Retract(ScriptLeaf):
 
         def plan_home(arm, q_start, seen=True):
             scene = with_bin_piles(m, arm, cloud if seen else None, q_start)
-            return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=scene, seed=m.seed), "retract")
+            budget = RETRACT_SEEN_ITERATIONS if seen else None
+            return m.plan(PlanRequest(arm, q_start, q_goal=m.home[arm], cloud=scene, seed=m.seed, max_iterations=budget),
+                          "retract")
 
         for arm in ("left", "right"):
             # An arm outside the camera's view may stay; one whose carry goes on in the background is

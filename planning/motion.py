@@ -87,6 +87,9 @@ class PlanRequest:
         seed: randomness of IK restarts and the planner; the same seed gives the same plan.
         max_tilt_rad: a path constraint: the tool z axis stays within this angle [rad] of straight
             down all along a joint path (carrying a held object); None: no constraint.
+        max_iterations: the joint planner's iteration budget for this request (None:
+            ``planning.planner.max_iterations``): a smaller one where a cheaper fallback follows a
+            failure, so that a hopeless query gives up early.
     """
 
     arm: Arm
@@ -104,6 +107,7 @@ class PlanRequest:
     velocity: float | None = None
     seed: int = 0
     max_tilt_rad: float | None = None
+    max_iterations: int | None = None
 
     def __repr__(self) -> str:
         parts = [f"arm={self.arm}"]
@@ -310,7 +314,8 @@ class MotionPlanner:
                 near = self._near_checker(request, world, transit, T_reached[:3, 3])
                 if near is not transit:
                     checker = ZonedChecker(transit, near, T_reached[:3, 3], cfg.planning.collision.allow_distance)
-            path = JointPlanner(checker, cfg.planning.planner).plan(q_start, q_arm0, q_pre, seed=request.seed)
+            path = JointPlanner(checker, cfg.planning.planner).plan(q_start, q_arm0, q_pre, seed=request.seed,
+                                                                     max_iterations=request.max_iterations)
             if not path.success:
                 timings["plan"] = (time.perf_counter() - t_plan) * 1000.0
                 status = PlanStatus.START_IN_COLLISION if path.status is PathStatus.START_INVALID else PlanStatus.NO_PATH

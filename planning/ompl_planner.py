@@ -115,6 +115,8 @@ class JointPlanner:
              max_iterations: int | None = None) -> PathResult:
         """A path from ``q_start`` to ``q_goal`` (arm joints [rad]); ``q_base`` is the full configuration of
         the rest. ``max_iterations`` overrides ``planning.planner.max_iterations``."""
+        if max_iterations is not None and max_iterations < 1:
+            raise ValueError(f"max_iterations must be at least 1, got {max_iterations}")  # a bug in the caller
         s = self.settings
         checker = self.checker
         q_base = np.array(q_base, dtype=float)

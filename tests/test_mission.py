@@ -385,6 +385,49 @@ def test_retract_escapes_a_touch_of_the_table():
     m.close()
 
 
+def test_retract_gives_the_seen_scene_a_short_budget_then_plans_on_the_bare_table(monkeypatch):
+    """Retract's way home goes through the scene seen before the last motion first, with a short
+    iteration budget (that scene may box in an arm that has moved an object since: the full budget ran
+    for seconds there to no avail), then over the bare table with the planner's whole budget."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from behaviors.perceive import RETRACT_SEEN_ITERATIONS, Retract
+    from executive.config import load_config
+    from executive.mission import Mission
+    from planning.ik import PinocchioIK
+    from planning.motion import PlanStatus
+    from robot.scene import load_scene
+    from robot.transforms import make_T, rpy_to_matrix
+
+    cfg = load_config(overrides={"robot": {"backend": "kinematic"}})
+    m = Mission(cfg, load_scene(SCENE, cfg), seed=0)
+    assert RETRACT_SEEN_ITERATIONS < cfg.planning.planner.max_iterations
+    arm = "right"
+    q = m.q_full()
+    T = make_T(rpy_to_matrix([np.pi, 0.0, 0.0]), [0.40, -0.10, 0.25])  # over the table, in the view
+    ik = PinocchioIK(m.robot, arm).solve(T, q, np.random.default_rng(0))
+    assert ik.success
+    m.backend.set_arm(arm, ik.q)
+    assert m.arm_in_view(arm) and not m.at_home(arm)
+    calls, plan = [], m.plan
+
+    def traced(request, purpose):
+        res = plan(request, purpose)
+        if purpose == "retract":
+            calls.append(request.max_iterations)
+            if len(calls) == 1:  # as if the seen scene boxed the arm in
+                return replace(res, status=PlanStatus.NO_PATH, stage="plan", reason="boxed in")
+        return res
+
+    monkeypatch.setattr(m, "plan", traced)
+    script = Retract("Retract", m).compute()
+    assert calls == [RETRACT_SEEN_ITERATIONS, None]
+    assert script.failure is None and script.steps
+    m.close()
+
+
 def test_retract_escapes_a_touch_of_the_robots_body():
     """An arm left against the robot's body (a carried object caught on it stopped the carry there):
     the escape also gets it clear, touching nothing but the body (or the table) on the way."""

@@ -147,6 +147,29 @@ def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg,
         assert checker.arm_state_valid(home, q)
 
 
+def test_a_request_bounds_the_planners_iterations(cfg, home, robot_model):
+    """``PlanRequest.max_iterations`` replaces the planner's budget for that request: the wall above,
+    which RRTConnect gets around with the shipped budget, is a typed failure after a single iteration,
+    and a budget under one is a caller's bug."""
+    from dataclasses import replace
+
+    planner = MotionPlanner(cfg, robot_model)
+    arm = "right"
+    q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
+    a = robot_model.fk(home, "tcp_r")[:3, 3]
+    b = robot_model.fk(robot_model.compose({arm: q_goal}, home), "tcp_r")[:3, 3]
+    mid = 0.5 * (a + b)
+    g = np.stack(np.meshgrid(np.linspace(-0.06, 0.06, 13), np.linspace(-0.06, 0.06, 13)), -1).reshape(-1, 2)
+    wall = np.column_stack([np.full(len(g), mid[0]), mid[1] + g[:, 0], mid[2] + g[:, 1]])
+    req = PlanRequest(arm, home, q_goal=q_goal, cloud=wall, seed=5)
+    assert planner.plan(req).success
+    short = planner.plan(replace(req, max_iterations=1))
+    assert not short.success and short.status is PlanStatus.NO_PATH and short.stage == "plan"
+    assert "in 1 iterations" in short.reason, short.reason
+    with pytest.raises(ValueError, match="max_iterations"):
+        planner.plan(replace(req, max_iterations=0))
+
+
 def test_held_object_moves_with_the_tool(cfg, planner, home, robot_model):
     """Lowering the tool: fine empty-handed, blocked by the table with a long box in the gripper."""
     arm = "right"
