@@ -103,6 +103,20 @@ def test_unreachable_pose_fails_fast_with_a_typed_reason(planner, home):
     assert res.timings_ms["ik"] < 5.0
 
 
+def _wall_request(robot_model, home) -> PlanRequest:
+    """The right arm from home to a joint goal with a 12 x 12 cm wall of points halfway between their
+    tool positions: the direct segment is blocked."""
+    arm = "right"
+    q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
+    assert robot_model.within_limits(q_goal, arm)
+    a = robot_model.fk(home, "tcp_r")[:3, 3]
+    b = robot_model.fk(robot_model.compose({arm: q_goal}, home), "tcp_r")[:3, 3]
+    mid = 0.5 * (a + b)
+    g = np.stack(np.meshgrid(np.linspace(-0.06, 0.06, 13), np.linspace(-0.06, 0.06, 13)), -1).reshape(-1, 2)
+    wall = np.column_stack([np.full(len(g), mid[0]), mid[1] + g[:, 0], mid[2] + g[:, 1]])
+    return PlanRequest(arm, home, q_goal=q_goal, cloud=wall, seed=5)
+
+
 def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg, home, robot_model, monkeypatch):
     """A wall of points between start and goal: the direct segment is blocked, RRTConnect finds a way.
     The same seed gives the same path, also when every collision check is slowed down as on a loaded
@@ -112,16 +126,8 @@ def test_blocked_straight_segment_goes_through_ompl_and_same_seed_same_plan(cfg,
     from planning.collision_world import ArmChecker
 
     planner = MotionPlanner(cfg, robot_model)
-    arm = "right"
-    q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
-    assert robot_model.within_limits(q_goal, arm)
-    q0 = home.copy()
-    a = robot_model.fk(q0, "tcp_r")[:3, 3]
-    b = robot_model.fk(robot_model.compose({arm: q_goal}, home), "tcp_r")[:3, 3]
-    mid = 0.5 * (a + b)
-    g = np.stack(np.meshgrid(np.linspace(-0.06, 0.06, 13), np.linspace(-0.06, 0.06, 13)), -1).reshape(-1, 2)
-    wall = np.column_stack([np.full(len(g), mid[0]), mid[1] + g[:, 0], mid[2] + g[:, 1]])
-    req = PlanRequest(arm, home, q_goal=q_goal, cloud=wall, seed=5)
+    req = _wall_request(robot_model, home)
+    wall, arm = req.cloud, req.arm
     first = planner.plan(req)
     assert first.success, first.reason
     assert len(first.path) > 2  # not the direct segment
@@ -154,14 +160,7 @@ def test_a_request_bounds_the_planners_iterations(cfg, home, robot_model):
     from dataclasses import replace
 
     planner = MotionPlanner(cfg, robot_model)
-    arm = "right"
-    q_goal = np.array([-0.4, -1.2, -1.0, 0.3, 2.5, 1.0, -1.5])
-    a = robot_model.fk(home, "tcp_r")[:3, 3]
-    b = robot_model.fk(robot_model.compose({arm: q_goal}, home), "tcp_r")[:3, 3]
-    mid = 0.5 * (a + b)
-    g = np.stack(np.meshgrid(np.linspace(-0.06, 0.06, 13), np.linspace(-0.06, 0.06, 13)), -1).reshape(-1, 2)
-    wall = np.column_stack([np.full(len(g), mid[0]), mid[1] + g[:, 0], mid[2] + g[:, 1]])
-    req = PlanRequest(arm, home, q_goal=q_goal, cloud=wall, seed=5)
+    req = _wall_request(robot_model, home)
     assert planner.plan(req).success
     short = planner.plan(replace(req, max_iterations=1))
     assert not short.success and short.status is PlanStatus.NO_PATH and short.stage == "plan"
