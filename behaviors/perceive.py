@@ -420,7 +420,7 @@ class MissionOver(MissionLeaf):
                 m.log.emit("give_up", revived=len(revived), reason="taken up again: the scene changed since they were given up")
                 active = revived
         attempts = m.attempts + m.attempts_open()  # a carry in the background has begun its attempt
-        if attempts < m.budget and m.perception is not None and m.perception.partial and not active:
+        if attempts < m.budget and partial and not active:
             # Seen with a carrying arm in the view: whether the table is clear waits for the whole view.
             m.need_full_view = True
             self.feedback_message = "nothing to pick in what the carrying arm leaves in view"

@@ -17,6 +17,10 @@ import numpy as np
 FAILURE_KINDS = ("ik", "plan", "slip", "seal", "other")
 
 
+def mpph(successes: int, seconds: float) -> float:
+    """Successful picks per hour [1/h] in ``seconds`` [s] of (sim, or sim + compute) time; 0 without time."""
+    return round(successes / (seconds / 3600.0), 1) if seconds > 0 else 0.0
+
 def failure_kind(stage: str, reason: str) -> str:
     """Map a failure event's stage and reason to a summary category."""
     if stage == "ik":
@@ -82,7 +86,7 @@ def summarize(events: list[dict]) -> dict:
         "completion_rate": round(removed / objects, 3) if objects else 1.0,
         "sim_time_s": round(sim_time, 2),
         "wall_time_s": round(wall_time, 2),
-        "mpph_sim": round(successes / (sim_time / 3600.0), 1) if sim_time > 0 else 0.0,
+        "mpph_sim": mpph(successes, sim_time),
         "failures": failures,
         # Extensions of INTERFACES.md's summary:
         "end_reason": end.get("reason", ""),

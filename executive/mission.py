@@ -32,7 +32,7 @@ import py_trees
 
 from executive.config import PgsConfig
 from executive.events import EventLog
-from executive.metrics import footprint_overlaps, summarize, write_summary
+from executive.metrics import footprint_overlaps, mpph, summarize, write_summary
 from executive.tracking import ObjectTracker
 from planning.collision_world import BIN_WALL
 from robot.objects import body_hull_points
@@ -454,12 +454,10 @@ class Mission:
         centres = np.array([gdata.oMg[int(k)].translation for k in ids])
         box_corners = None
         if attached is not None:
-            T_obj = self.robot.fk(q, self.robot.tcp_frame(arm)) @ np.asarray(attached.T_tcp_object, float)
-            half = np.asarray(attached.half_extents, float)
-            signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
-            box_corners = (signs * half) @ T_obj[:3, :3].T + T_obj[:3, 3]
-            centres = np.vstack([centres, T_obj[:3, 3]])
-            radii = np.append(radii, float(np.linalg.norm(half)))
+            T_tcp = self.robot.fk(q, self.robot.tcp_frame(arm))
+            box_corners = attached.corners(T_tcp)
+            centres = np.vstack([centres, (T_tcp @ np.asarray(attached.T_tcp_object, float))[:3, 3]])
+            radii = np.append(radii, float(np.linalg.norm(attached.half_extents)))
         table, sensor = self.cfg.world.table, self.cfg.sensor
         (x0, x1), (y0, y1), g = table.x_range, table.y_range, sensor.crop_margin
         lo, hi = (x0 - g, y0 - g, sensor.crop_z[0]), (x1 + g, y1 + g, sensor.crop_z[1])
@@ -510,14 +508,10 @@ class Mission:
         full = np.repeat(np.repeat(coarse, f, axis=0), f, axis=1)
         mask[: full.shape[0], : full.shape[1]] = full
         q = self.q_full()
-        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
         for arm in arms:
             attached = self.background[arm].attached
-            if attached is None:
-                continue
-            T_obj = self.robot.fk(q, self.robot.tcp_frame(arm)) @ np.asarray(attached.T_tcp_object, float)
-            corners = (signs * np.asarray(attached.half_extents, float)) @ T_obj[:3, :3].T + T_obj[:3, 3]
-            self._cover_box(mask, corners, 1)
+            if attached is not None:
+                self._cover_box(mask, attached.corners(self.robot.fk(q, self.robot.tcp_frame(arm))), 1)
         return binary_dilation(mask, iterations=CARRY_MASK_MARGIN_PX)
 
     def _cover_box(self, pixels: np.ndarray, box_corners: np.ndarray, factor: int) -> None:
@@ -755,10 +749,9 @@ class Mission:
         summary["compute_by_stage_s"] = {k: round(v, 2) for k, v in self.stage_s.items()}
         summary["pictures_time_s"] = round(self.pictures_s, 2)
         total = summary["sim_time_s"] + self.compute_s
-        summary["mpph_with_compute"] = round(summary["successes"] / (total / 3600.0), 1) if total > 0 else 0.0
+        summary["mpph_with_compute"] = mpph(summary["successes"], total)
         summary["compute_hidden_s"] = round(self.overlap.hidden_s, 2)
-        waited = summary["sim_time_s"] + self.compute_s - self.overlap.hidden_s
-        summary["mpph_pipelined"] = round(summary["successes"] / (waited / 3600.0), 1) if waited > 0 else 0.0
+        summary["mpph_pipelined"] = mpph(summary["successes"], total - self.overlap.hidden_s)
         summary["backend"] = self.backend.name
         summary["scorer"] = self.scorer_name
         if self.out_dir is not None:

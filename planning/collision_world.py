@@ -86,6 +86,12 @@ class AttachedObject:
         local = (np.asarray(points, float) - T[:3, 3]) @ T[:3, :3]
         return np.all(np.abs(local) <= np.asarray(self.half_extents, float) + margin, axis=1)
 
+    def corners(self, T_world_tcp: np.ndarray) -> np.ndarray:
+        """(8, 3) world corners [m] of the box, the tool at ``T_world_tcp``."""
+        T = np.asarray(T_world_tcp, float) @ np.asarray(self.T_tcp_object, float)
+        signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
+        return (signs * np.asarray(self.half_extents, float)) @ T[:3, :3].T + T[:3, 3]
+
     def lowest_z(self, T_world_tcp: np.ndarray) -> float:
         """World z [m] of the box's lowest corner, the tool at ``T_world_tcp``."""
         T = np.asarray(T_world_tcp, float) @ np.asarray(self.T_tcp_object, float)

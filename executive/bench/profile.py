@@ -20,6 +20,7 @@ from pathlib import Path
 
 from executive.bench.stats import Stat, fmt
 from executive.bench.table import METHOD_LABELS, group
+from executive.metrics import mpph
 
 PROFILE_JSON = "profile.json"
 PROFILE_MD = "profile.md"
@@ -69,9 +70,9 @@ def _group_report(records: list[dict]) -> dict:
         "real_time_factor": round(sim / wall, 3) if wall > 0 else None,
         "real_time_factor_runs": (s.as_dict() if (s := Stat.of(r.get("real_time_factor") for r in records)) else None),
         "compute_share": round(compute / (sim + compute), 3) if sim + compute > 0 else None,
-        "mpph_sim": round(successes / (sim / 3600.0), 1) if sim > 0 else 0.0,
-        "mpph_with_compute": round(successes / ((sim + compute) / 3600.0), 1) if sim + compute > 0 else 0.0,
-        "mpph_pipelined": round(successes / ((sim + compute - hidden) / 3600.0), 1) if sim + compute - hidden > 0 else 0.0,
+        "mpph_sim": mpph(successes, sim),
+        "mpph_with_compute": mpph(successes, sim + compute),
+        "mpph_pipelined": mpph(successes, sim + compute - hidden),
         "load_avg_1min": (s.as_dict() if (s := Stat.of(x for r in records for x in r.get("load_avg_1min", []))) else None),
     }
 
